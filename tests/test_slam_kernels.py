@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from fastmap_cli.kinematics import integrate_pose
@@ -46,6 +46,11 @@ def brute_force_cells(x0, y0, ang, length, origin, res, shape, step=1e-4):
        length=st.floats(0.01, 3.0))
 def test_trace_matches_dense_sampling(x0, y0, ang, length):
     origin, res, shape = (0.0, 0.0), 0.1, (15, 20)
+    # a line running exactly along a cell edge belongs to either row (or column): the
+    # sampling and the walk may legitimately pick different ones
+    on_edge = lambda v: abs(v / res - round(v / res)) < 1e-6
+    assume(not (on_edge(y0) and abs(math.sin(ang)) < 1e-9))
+    assume(not (on_edge(x0) and abs(math.cos(ang)) < 1e-9))
     cells, seg, s_enter = trace(x0, y0, ang, length, origin, res, shape)
     want, want_len = brute_force_cells(x0, y0, ang, length, origin, res, shape)
     # pieces are contiguous and add up to the traced length

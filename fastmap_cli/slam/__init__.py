@@ -9,6 +9,8 @@ Modules, bottom up:
 - ``observation``: opacity, stop probabilities and the measurement likelihood of a line.
 - ``ancestry``: the ancestry tree (prune, merge, Euler-tour intervals, invariants).
 - ``grid``: the ONE shared grid: per node hash tables of cell entries in pooled arrays.
+- ``scoring``: one particle's readings scored against a dense map (shared by both maps).
+- ``walk``: the depth-first walk that lays each node's entries over the root's dense arrays.
 - ``dp_kernels``: the numba kernels that score particles against, and write into, the grid.
 - ``dpmap``: the Python object tying tree and grid together (evaluate / commit / maps).
 - ``reference``: a naive grid-per-particle implementation of the same maths (tests, benchmark).
@@ -28,7 +30,7 @@ from pathlib import Path as _Path
 # helper's file changes. So: one hash over all kernel sources, and the package's numba
 # cache files are dropped whenever it changes.
 _KERNEL_SOURCES = ("raytrace.py", "observation.py", "grid.py", "ancestry.py", "dp_kernels.py", "reference.py",
-                   "motion.py")
+                   "motion.py", "scoring.py", "walk.py")
 
 
 def _refresh_numba_cache() -> None:

@@ -21,21 +21,9 @@ from numba import njit
 from fastmap_cli.slam import ancestry as at
 from fastmap_cli.slam import grid as g
 from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam import walk
 from fastmap_cli.slam.raytrace import trace_line
-
-
-@njit(cache=True, nogil=True, inline="always")
-def beam_origin(slot_poses, j, beams, b):
-    """World (x, y, yaw) of beam b's sensor for particle j."""
-    s = int(beams[b, ob.B_SLOT])
-    px = slot_poses[j, s, 0]
-    py = slot_poses[j, s, 1]
-    pt = slot_poses[j, s, 2]
-    c = math.cos(pt)
-    sn = math.sin(pt)
-    mx = beams[b, ob.B_MX]
-    my = beams[b, ob.B_MY]
-    return px + c * mx - sn * my, py + sn * mx + c * my, pt + beams[b, ob.B_YAW]
+from fastmap_cli.slam.scoring import score_particle
 
 
 def share_array(model: np.ndarray, n: int, beams: np.ndarray) -> np.ndarray:
@@ -43,6 +31,14 @@ def share_array(model: np.ndarray, n: int, beams: np.ndarray) -> np.ndarray:
     if model[ob.M_SHARE] > 0 and len(beams) and int(np.max(beams[:, ob.B_LINES])) > 1:
         return np.zeros((n, len(beams), int(np.max(beams[:, ob.B_LINES]))), np.float32)
     return np.zeros((1, 1, 1), np.float32)
+
+
+def cells_written(beams: np.ndarray, res: float) -> float:
+    """About how many cells one survivor writes for these beams (its lines up to the range)."""
+    if len(beams) == 0:
+        return 1.0
+    # a line crosses about (|cos| + |sin|) / res cells per metre: 4 / pi on average
+    return float(np.sum(beams[:, ob.B_LINES] * (beams[:, ob.B_RANGE] * (4.0 / math.pi) / res + 1.0)))
 
 
 def max_trace_cells(beams: np.ndarray, model: np.ndarray, res: float) -> int:
@@ -56,75 +52,47 @@ def max_trace_cells(beams: np.ndarray, model: np.ndarray, res: float) -> int:
 
 
 @njit(cache=True, nogil=True)
-def evaluate(parent, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
-             node, order, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out, share_out):
+def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
+             node, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out, share_out):
     """Log likelihood of every particle's readings in the map of its node.
 
     ``loglik_out[j]`` = sum over beams of log p(reading | map of node[j], pose of j);
     ``best_out[j, b]`` = the fan line that best explains sonar beam b (0 for lines);
-    ``inlier_out[j, b]`` = the reading's inlier weight. Particles are visited in ``order``
-    (depth-first order of their nodes): siblings read the same ancestors' tables one after
-    the other, which keeps them in cache.
+    ``inlier_out[j, b]`` = the reading's inlier weight. The tree is walked depth first
+    (``walk``, laying every node) and each particle scored against the dense view of its
+    node's map. The root arrays are left exactly as they were.
     """
-    n_beams = beams.shape[0]
-    tweak_d = model[ob.M_TWEAK_D]
-    tweak_h = model[ob.M_TWEAK_H]
-    k_sigma = model[ob.M_K_SIGMA]
-    tau_max = model[ob.M_TAU_MAX]
-    robust = model[ob.M_ROBUST] > 0.0
-    share = model[ob.M_SHARE] > 0.0
+    parent = T[0]
+    cap = parent.shape[0]
+    toff, tcls, tcnt = tables
+    slots, fv = pool
+    rd, rh, rs = root
+    pd, ph = prior
+    events, room, laid = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
+    start, items = walk.group_by_node(node, cap)
+    undo = np.empty((room + 1, 4), np.int32)
+    marks = np.empty(events.shape[0] + 1, np.int64)
     lp = np.zeros(64, np.float64)
     cells = np.empty(max_cells, np.int32)
     seg = np.empty(max_cells, np.float64)
     s_in = np.empty(max_cells, np.float64)
-    pd, ph = prior
-    toff, tcls, tcnt, tbox = tables
-    slots, fv = pool
-    rd, rh, rs = root
-    for q in range(order.shape[0]):
-        j = order[q]
-        leaf = node[j]
-        total = 0.0
-        for b in range(n_beams):
-            ox, oy, oyaw = beam_origin(slot_poses, j, beams, b)
-            r = beams[b, ob.B_RANGE]
-            sigma = beams[b, ob.B_SIGMA]
-            n_lines = int(beams[b, ob.B_LINES])
-            half = beams[b, ob.B_HALF]
-            length = ob.trace_length(r, sigma, k_sigma, res)
-            best_p = -1.0
-            best_k = 0
-            for k in range(n_lines):
-                ang = ob.fan_angle(oyaw, half, n_lines, k)
-                n = trace_line(ox, oy, ang, length, gx0, gy0, res, nx, ny, cells, seg, s_in)
-                tau = 0.0
-                psum = 0.0
-                for i in range(n):
-                    x = seg[i]
-                    if x <= 0.0:
-                        continue
-                    if ob.past_window(s_in[i], x, r, sigma, k_sigma):
-                        break
-                    c = cells[i]
-                    # (this explicit root branch makes numba's code for the loop ~2x faster)
-                    if leaf <= 0:
-                        od, oh, ost = rd[c], rh[c], rs[c]
-                    else:
-                        od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, tbox, slots, fv, rd, rh, rs, leaf,
-                                                 c, c % nx, c // nx)
-                    d, h = ob.cell_totals(pd[c], ph[c], od, oh, now - ost, fade_pow)
-                    tau, p = ob.cell_term(tau, x, s_in[i], d, h, r, sigma, tweak_d, tweak_h, k_sigma)
-                    psum += p
-                    if tau > tau_max:
-                        break
-                lp[k] = psum
-                if psum > best_p:
-                    best_p = psum
-                    best_k = k
-            best_out[j, b] = best_k
-            total += ob.close_reading(lp, n_lines, best_p, beams[b, ob.B_EPS], beams[b, ob.B_UNIFORM], robust,
-                                      share, share_out, inlier_out, j, b)
-        loglik_out[j] = total
+    top = np.int64(0)
+    depth = 0
+    for q in range(events.shape[0]):
+        e = events[q]
+        if e > 0:
+            v = e - 1
+            marks[depth] = top
+            depth += 1
+            top = walk.lay_node(toff, tcls, slots, rd, rh, rs, undo, top, v)
+            for k in range(start[v], start[v + 1]):
+                j = items[k]
+                loglik_out[j] = score_particle(j, rd, rh, rs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
+                                               slot_poses, beams, model, cells, seg, s_in, lp, best_out,
+                                               inlier_out, share_out)
+        else:
+            depth -= 1
+            top = walk.restore(rd, rh, rs, undo, top, marks[depth])
 
 
 @njit(cache=True, nogil=True)
@@ -142,7 +110,7 @@ def gather_updates(j, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx,
     shared_stops = share.shape[2] > 1
     m = 0
     for b in range(beams.shape[0]):
-        ox, oy, oyaw = beam_origin(slot_poses, j, beams, b)
+        ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
         r = beams[b, ob.B_RANGE]
         n_lines = int(beams[b, ob.B_LINES])
         half = beams[b, ob.B_HALF]
@@ -252,75 +220,126 @@ def plan_commit(T, node, idx, mark):
 
 
 @njit(cache=True, nogil=True)
-def _write_cells(t, src, n, u_cell, u_dd, u_dh, parent, toff, tcls, tcnt, tbox, slots, fv, rd, rh, rs,
-                 gstate, fade_pow, now, nx):
-    """Add the summed updates of n cells to node t's table (room reserved); a new entry
-    starts from the value of the map of node ``src`` (t's parent)."""
-    for i in range(n):
+def _write_run(i, t, n, fresh, u_cell, u_dd, u_dh, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gstate,
+               fade_pow, now, start, stop):
+    """Write updates i.. of node t until done (returns n) or until a new entry finds the
+    table full (returns the index of that update). A new entry starts from the value of
+    t's map there: the unlaid ancestors from ``start`` up to ``stop``, else the laid view."""
+    cap = np.int64(1) << tcls[t]
+    while i < n:
         c = u_cell[i]
-        s = g.find_slot(toff, tcls, slots, t, c)
+        s = np.int64(-1) if fresh else g.find_slot(toff, tcls, slots, t, c)
         if s < 0:
-            ix = c % nx
-            iy = c // nx
-            if src <= 0:
+            if 4 * (tcnt[t] + 1) > 3 * cap:
+                return i
+            if start == stop:
                 od, oh, ost = rd[c], rh[c], rs[c]
             else:
-                od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, tbox, slots, fv, rd, rh, rs, src, c, ix, iy)
-            s = g.place_new(toff, tcls, tcnt, tbox, slots, gstate, t, c, ix, iy)
+                od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
+            s = g.place_new(toff, tcls, tcnt, slots, gstate, t, c)
         else:
-            od = fv[s, 1]
-            oh = fv[s, 2]
-            ost = slots[s, 3]
+            od, oh, ost = fv[s, 1], fv[s, 2], slots[s, 3]
         age = now - ost
         fv[s, 1] = ob.accumulate(ob.faded(od, age, fade_pow), u_dd[i])
         fv[s, 2] = ob.accumulate(ob.faded(oh, age, fade_pow), u_dh[i])
         slots[s, 3] = now
+        i += 1
+    return i
 
 
 @njit(cache=True, nogil=True)
-def insert(parent, alive, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, nx, ny,
-           tgt_node, tgt_src, slot_poses, beams, best, inlier, share, bufs):
-    """Write the readings of each survivor ``tgt_src[m]`` under node ``tgt_node[m]``.
-
-    A node's first entry for a cell starts from the value its parent's map holds there
-    (copy on write); then the iteration's summed update is added. Returns the pool (it
-    may have been grown).
-    """
-    cells, seg, s_in, hkey, hgen, hidx, u_cell, u_dd, u_dh = bufs
-    rd, rh, rs = root
-    hg = hgen.max()
-    for m in range(tgt_node.shape[0]):
-        t = tgt_node[m]
-        j = tgt_src[m]
-        hg += 1
-        n = gather_updates(j, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
-                           hkey, hgen, hidx, hg, u_cell, u_dd, u_dh)
-        if t == 0:
-            for i in range(n):
-                c = u_cell[i]
-                age = now - rs[c]
-                rd[c] = ob.accumulate(ob.faded(rd[c], age, fade_pow), u_dd[i])
-                rh[c] = ob.accumulate(ob.faded(rh[c], age, fade_pow), u_dh[i])
-                rs[c] = now
-            continue
-        if (gstate[0] - gstate[2]) * 4 > gstate[2] + (1 << 20):
-            # freed blocks of classes nobody asks for: slide the live tables down
-            g.compact(tables, alive, pool, gstate, fheads)
-        absent = n
-        if tables[1][t] >= 0:   # a fresh node has no table: every cell is new
-            absent = 0
-            for i in range(n):
-                if g.find_slot(tables[0], tables[1], pool[0], t, u_cell[i]) < 0:
-                    absent += 1
-        while not g.tab_reserve(tables, pool, gstate, fheads, t, absent):
-            pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(4) * (absent + tables[2][t]) + 64)
-        _write_cells(t, parent[t], n, u_cell, u_dd, u_dh, parent, tables[0], tables[1], tables[2], tables[3],
-                     pool[0], pool[1], rd, rh, rs, gstate, fade_pow, now, nx)
+def _write_cells(t, n, u_cell, u_dd, u_dh, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
+                 start, stop):
+    """Add the summed updates of n distinct cells to node t's table, growing it as entries
+    arrive (one probe per cell). Returns the pool (it may have been grown)."""
+    fresh = tables[1][t] < 0
+    need = n if fresh else 1   # a fresh node: every cell is new
+    i = 0
+    if not fresh:
+        i = _write_run(0, t, n, False, u_cell, u_dd, u_dh, parent, tables[0], tables[1], tables[2], pool[0],
+                       pool[1], root[0], root[1], root[2], gstate, fade_pow, now, start, stop)
+    while i < n:
+        while not g.tab_reserve(tables, pool, gstate, fheads, t, need):
+            pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(4) * (tables[2][t] + need) + 64)
+        i = _write_run(i, t, n, fresh, u_cell, u_dd, u_dh, parent, tables[0], tables[1], tables[2], pool[0],
+                       pool[1], root[0], root[1], root[2], gstate, fade_pow, now, start, stop)
+        fresh = False
+        need = 1
     return pool
 
 
 @njit(cache=True, nogil=True)
-def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held, nx):
+def _write_target(t, j, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, nx, ny,
+                  slot_poses, beams, best, inlier, share, bufs, hg, start, stop):
+    """Write survivor j's readings under node t; the walk stands at t's frontier ``stop``
+    and t's map below it is the nodes from ``start`` up. Returns the pool."""
+    cells, seg, s_in, hkey, hgen, hidx, u_cell, u_dd, u_dh = bufs
+    rd, rh, rs = root
+    n = gather_updates(j, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
+                       hkey, hgen, hidx, hg, u_cell, u_dd, u_dh)
+    if t == at.ROOT:
+        for i in range(n):
+            c = u_cell[i]
+            age = now - rs[c]
+            rd[c] = ob.accumulate(ob.faded(rd[c], age, fade_pow), u_dd[i])
+            rh[c] = ob.accumulate(ob.faded(rh[c], age, fade_pow), u_dh[i])
+            rs[c] = now
+        return pool
+    if (gstate[0] - gstate[2]) * 4 > gstate[2] + (1 << 20):
+        # freed blocks of classes nobody asks for: slide the live tables down
+        g.compact(tables, alive, pool, gstate, fheads)
+    return _write_cells(t, n, u_cell, u_dd, u_dh, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
+                        start, stop)
+
+
+@njit(cache=True, nogil=True)
+def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, nx, ny,
+           tgt_node, tgt_src, slot_poses, beams, best, inlier, share, bufs, cells_each):
+    """Write the readings of each survivor ``tgt_src[m]`` under node ``tgt_node[m]``.
+
+    A node's first entry for a cell starts from the value its parent's map holds there
+    (copy on write); then the iteration's summed update is added. The targets are leaves;
+    the tree is walked depth first over their ancestors (``walk``, ``cells_each`` about the
+    cells one survivor writes) so that the parent's map is mostly a dense view (the root
+    arrays, restored at the end). Returns the pool (it may have grown).
+    """
+    parent = T[0]
+    cap = parent.shape[0]
+    alive = T[5]
+    rd, rh, rs = root
+    events, room, laid = walk.walk_events(T, tables[2], walk.subtree_counts(parent, tgt_node, cap), cells_each,
+                                          walk.LAY_COST)
+    front = walk.frontiers(parent, laid, tgt_node)
+    start, items = walk.group_by_node(front, cap)
+    undo = np.empty((room + 1, 4), np.int32)
+    marks = np.empty(events.shape[0] + 1, np.int64)
+    hg = bufs[4].max()
+    top = np.int64(0)
+    depth = 0
+    for q in range(events.shape[0]):
+        e = events[q]
+        if e > 0:
+            v = e - 1
+            marks[depth] = top
+            depth += 1
+            top = walk.lay_node(tables[0], tables[1], pool[0], rd, rh, rs, undo, top, v)
+            for k in range(start[v], start[v + 1]):
+                m = items[k]
+                t = tgt_node[m]
+                # a laid target's absent cells read the view; an unlaid one's start above it
+                first = t if laid[t] else parent[t]
+                hg += 1
+                pool = _write_target(t, tgt_src[m], parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
+                                     gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs, hg,
+                                     first, v)
+        else:
+            depth -= 1
+            top = walk.restore(rd, rh, rs, undo, top, marks[depth])
+    return pool
+
+
+@njit(cache=True, nogil=True)
+def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held):
     """Delete nodes that no particle descends from and merge only children into parents.
 
     ``old_node``: the particles' nodes before this commit; ``new_node``: after (updated in
@@ -377,7 +396,7 @@ def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held, nx):
                         if new_node[j] == c:
                             new_node[j] = at.ROOT
         else:
-            while not g.absorb(tables, pool, gstate, fheads, c, p, nx):
+            while not g.absorb(tables, pool, gstate, fheads, c, p):
                 big = max(tables[1][c], tables[1][p], g.MIN_CLASS)
                 pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(8) << big)
             at.take_place(T, c, p)
@@ -401,7 +420,7 @@ def paint_map(parent, tables, pool, root, node, out_d, out_h, out_s):
         chain[k] = a
         k += 1
         a = parent[a]
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     slots, fv = pool
     for q in range(k - 1, -1, -1):
         a = chain[q]

@@ -91,11 +91,9 @@ class SharedMap:
         # the fan lines' stop shares stay here for the commit that follows
         self._share = dk.share_array(self.model, self.n, beams)
         if len(beams):
-            tin = at.euler_tour(self.tree)[0]
-            order = np.argsort(tin[self.node], kind="stable")
-            dk.evaluate(self.tree[0], self.tables, self.pool, self.root, self.prior, self.fade_pow,
+            dk.evaluate(self.tree, self.tables, self.pool, self.root, self.prior, self.fade_pow,
                         np.int32(self.now + 1), geo.x0, geo.y0, geo.resolution, geo.nx, geo.ny,
-                        self.node, order, np.ascontiguousarray(slot_poses, np.float64),
+                        self.node, np.ascontiguousarray(slot_poses, np.float64),
                         np.ascontiguousarray(beams, np.float64), self.model,
                         dk.max_trace_cells(beams, self.model, geo.resolution), loglik, best, inlier, self._share)
         return loglik, best, inlier
@@ -109,17 +107,15 @@ class SharedMap:
         old = self.node.copy()
         new_node, tgt_node, tgt_src = dk.plan_commit(self.tree, self.node, idx, self._mark)
         if len(beams):
-            tin = at.euler_tour(self.tree)[0]
-            o = np.argsort(tin[tgt_node], kind="stable")
-            tgt_node, tgt_src = np.ascontiguousarray(tgt_node[o]), np.ascontiguousarray(tgt_src[o])
-            self.pool = dk.insert(self.tree[0], self.tree[5], self.tables, self.pool, self.gstate, self.fheads, self.root,
+            self.pool = dk.insert(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
                                   self.fade_pow, np.int32(self.now), geo.x0, geo.y0, geo.resolution,
                                   geo.nx, geo.ny, tgt_node, tgt_src, np.ascontiguousarray(slot_poses, np.float64),
                                   np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                                   np.ascontiguousarray(inlier, np.float32), self._share,
-                                  dk.update_buffers(beams, dk.max_trace_cells(beams, self.model, geo.resolution)))
+                                  dk.update_buffers(beams, dk.max_trace_cells(beams, self.model, geo.resolution)),
+                                  dk.cells_written(beams, geo.resolution))
         self.pool = dk.prune(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
-                             old, new_node, self._held, geo.nx)
+                             old, new_node, self._held)
         self.node = new_node
         top, live = int(self.gstate[0]), int(self.gstate[2])
         if (top - live) * 4 > top and top - live > (1 << 16):
@@ -154,7 +150,7 @@ class SharedMap:
     def check(self) -> list[str]:
         """Tree invariants plus grid bookkeeping: no entries owned by dead nodes."""
         problems = at.check_tree(self.tree, self.node)
-        toff, tcls, tcnt, tbox = self.tables
+        toff, tcls, tcnt = self.tables
         alive = self.tree[5]
         dead_with_table = np.flatnonzero((alive == 0) & (tcls >= 0))
         if len(dead_with_table):

@@ -14,13 +14,12 @@ it finds share a cache line (separate arrays cost a cache miss each on a hit)::
 
     pool   = (slots int32 (P, 4), fv float32 (P, 4) view of the same memory)
              # slots[i, 0] = key (cell), fv[i, 1] = d, fv[i, 2] = h, slots[i, 3] = stamp
-    tables = (toff int64, tcls int32, tcnt int32, tbox int32 (C, 4))   # per node
+    tables = (toff int64, tcls int32, tcnt int32)              # per node
     root   = (rd float32, rh float32, rs int32)               # dense, one per cell
     prior  = (pd float32, ph float32)                         # dense, never faded
 
-``tcls[n]`` is log2 of node n's table capacity (-1: no table), ``tbox[n]`` the bounding box
-``(ix_min, iy_min, ix_max, iy_max)`` of its cells (a lookup skips nodes whose box misses the
-cell). Freed blocks go to per-size free lists (next link kept in the stamp column; a free
+``tcls[n]`` is log2 of node n's table capacity (-1: no table), ``tcnt[n]`` its entries.
+Freed blocks go to per-size free lists (next link kept in the stamp column; a free
 block of a larger class is split when a class runs empty); a pool that runs
 out is grown (copied into larger arrays) by the kernel that needs room, which is why
 kernels return the pool tuple. Blocks of a size class freed while tables grow cannot serve
@@ -52,8 +51,7 @@ def new_pool(capacity: int):
 
 
 def new_tables(n_nodes: int):
-    return (np.zeros(n_nodes, np.int64), np.full(n_nodes, -1, np.int32), np.zeros(n_nodes, np.int32),
-            np.zeros((n_nodes, 4), np.int32))
+    return (np.zeros(n_nodes, np.int64), np.full(n_nodes, -1, np.int32), np.zeros(n_nodes, np.int32))
 
 
 def new_free_heads():
@@ -136,7 +134,7 @@ def make_room(tables, alive, pool, gstate, fheads, min_free):
 @njit(cache=True, nogil=True)
 def compact(tables, alive, pool, gstate, fheads):
     """Slide every live table down to the bottom of the pool (in place, in offset order)."""
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     slots = pool[0]
     n = toff.shape[0]
     m = 0
@@ -211,7 +209,7 @@ def tab_reserve(tables, pool, gstate, fheads, n, extra):
 
     On False nothing has changed (grow the pool and call again).
     """
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     need = tcnt[n] + extra
     cls = tcls[n]
     # load factor at most 3/4
@@ -236,43 +234,31 @@ def tab_reserve(tables, pool, gstate, fheads, n, extra):
         free_block(pool, fheads, old, cls, gstate)
     else:
         tcnt[n] = 0
-        tbox[n, 0] = 2147483647
-        tbox[n, 1] = 2147483647
-        tbox[n, 2] = -1
-        tbox[n, 3] = -1
     toff[n] = off
     tcls[n] = new_cls
     return True
 
 
 @njit(cache=True, nogil=True, inline="always")
-def place_new(toff, tcls, tcnt, tbox, slots, gstate, n, cell, ix, iy):
+def place_new(toff, tcls, tcnt, slots, gstate, n, cell):
     """Array-level tab_add: insert absent ``cell`` into n's table (room reserved); its slot."""
     s = _place(slots, toff[n], tcls[n], cell)
     tcnt[n] += 1
     gstate[1] += 1
-    if ix < tbox[n, 0]:
-        tbox[n, 0] = ix
-    if iy < tbox[n, 1]:
-        tbox[n, 1] = iy
-    if ix > tbox[n, 2]:
-        tbox[n, 2] = ix
-    if iy > tbox[n, 3]:
-        tbox[n, 3] = iy
     return s
 
 
 @njit(cache=True, nogil=True, inline="always")
-def tab_add(tables, pool, gstate, n, cell, ix, iy):
-    """Insert absent ``cell`` (at grid (ix, iy)) into n's table (room reserved); its slot."""
-    toff, tcls, tcnt, tbox = tables
-    return place_new(toff, tcls, tcnt, tbox, pool[0], gstate, n, cell, ix, iy)
+def tab_add(tables, pool, gstate, n, cell):
+    """Insert absent ``cell`` into n's table (room reserved); its slot."""
+    toff, tcls, tcnt = tables
+    return place_new(toff, tcls, tcnt, pool[0], gstate, n, cell)
 
 
 @njit(cache=True, nogil=True)
 def tab_drop(tables, pool, gstate, fheads, n):
     """Delete node n's table (all its entries)."""
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     if tcls[n] >= 0:
         free_block(pool, fheads, toff[n], tcls[n], gstate)
         gstate[1] -= tcnt[n]
@@ -281,20 +267,16 @@ def tab_drop(tables, pool, gstate, fheads, n):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def in_box(tbox, n, ix, iy):
-    return ix >= tbox[n, 0] and ix <= tbox[n, 2] and iy >= tbox[n, 1] and iy <= tbox[n, 3]
-
-
-@njit(cache=True, nogil=True, inline="always")
-def lookup_a(parent, toff, tcls, tcnt, tbox, slots, fv, rd, rh, rs, start, cell, ix, iy):
-    """(d, h, stamp) of ``cell`` in the map of node ``start``: its nearest ancestor's entry.
+def lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell):
+    """(d, h, stamp) of ``cell`` in the map of node ``start``: the entry of its nearest
+    ancestor below ``stop`` that has one, else the dense arrays (the map of ``stop``).
 
     The probe is written out here rather than calling find_slot: numba compiles this form
     to about a third of the time per lookup.
     """
     a = start
-    while a > 0:
-        if tcnt[a] > 0 and in_box(tbox, a, ix, iy):
+    while a != stop and a > 0:
+        if tcnt[a] > 0:
             cls = tcls[a]
             mask = (np.int64(1) << cls) - 1
             off = toff[a]
@@ -311,21 +293,21 @@ def lookup_a(parent, toff, tcls, tcnt, tbox, slots, fv, rd, rh, rs, start, cell,
 
 
 @njit(cache=True, nogil=True)
-def lookup(parent, tables, pool, root, start, cell, ix, iy):
-    """Tuple-argument form of :func:`lookup_a` (not for hot loops)."""
-    return lookup_a(parent, tables[0], tables[1], tables[2], tables[3], pool[0], pool[1], root[0], root[1], root[2],
-                    start, cell, ix, iy)
+def lookup(parent, tables, pool, root, start, cell):
+    """(d, h, stamp) of ``cell`` in the map of node ``start`` (not for hot loops)."""
+    return lookup_a(parent, tables[0], tables[1], tables[2], pool[0], pool[1], root[0], root[1], root[2],
+                    start, 0, cell)
 
 
 @njit(cache=True, nogil=True)
-def absorb(tables, pool, gstate, fheads, keep, other, nx):
+def absorb(tables, pool, gstate, fheads, keep, other):
     """Merge node ``other``'s entries into ``keep``'s table; ``keep``'s win conflicts.
 
     Work is proportional to the smaller table (the larger one is kept and the smaller
     inserted into it). ``other`` ends with no table. False (nothing changed) if the pool
     is full.
     """
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     if tcls[other] < 0 or tcnt[other] == 0:
         tab_drop(tables, pool, gstate, fheads, other)
         return True
@@ -334,7 +316,6 @@ def absorb(tables, pool, gstate, fheads, keep, other, nx):
         toff[keep] = toff[other]
         tcls[keep] = tcls[other]
         tcnt[keep] = tcnt[other]
-        tbox[keep, :] = tbox[other, :]
         tcls[other] = -1
         tcnt[other] = 0
         return True
@@ -354,7 +335,7 @@ def absorb(tables, pool, gstate, fheads, keep, other, nx):
             continue
         s = tab_find(tables, pool, big, c)
         if s < 0:
-            s = tab_add(tables, pool, gstate, big, c, c % nx, c // nx)
+            s = tab_add(tables, pool, gstate, big, c)
             slots[s, 1] = slots[i, 1]
             slots[s, 2] = slots[i, 2]
             slots[s, 3] = slots[i, 3]
@@ -367,7 +348,6 @@ def absorb(tables, pool, gstate, fheads, keep, other, nx):
         toff[keep] = toff[other]
         tcls[keep] = tcls[other]
         tcnt[keep] = tcnt[other]
-        tbox[keep, :] = tbox[other, :]
         tcls[other] = -1
         tcnt[other] = 0
     return True
@@ -376,7 +356,7 @@ def absorb(tables, pool, gstate, fheads, keep, other, nx):
 @njit(cache=True, nogil=True)
 def absorb_into_root(tables, pool, gstate, fheads, root, other):
     """Write node ``other``'s entries over the dense root arrays and drop its table."""
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     if tcls[other] >= 0:
         slots, fv = pool
         rd, rh, rs = root
@@ -392,7 +372,7 @@ def absorb_into_root(tables, pool, gstate, fheads, root, other):
 
 def table_cells(tables, pool, n: int) -> np.ndarray:
     """Flat cell indices held in node n's table (Python helper for tests)."""
-    toff, tcls, tcnt, tbox = tables
+    toff, tcls, tcnt = tables
     if tcls[n] < 0:
         return np.zeros(0, np.int32)
     keys = pool[0][toff[n]: toff[n] + (1 << int(tcls[n])), 0]

@@ -72,6 +72,20 @@ def model_vector(tweak_d: float, tweak_h: float, k_sigma: float = 3.0, tau_max: 
     return m
 
 
+@njit(cache=True, nogil=True, inline="always")
+def beam_origin(slot_poses, j, beams, b):
+    """World (x, y, yaw) of beam b's sensor for particle j (``slot_poses`` (N, S, 3))."""
+    s = int(beams[b, B_SLOT])
+    px = slot_poses[j, s, 0]
+    py = slot_poses[j, s, 1]
+    pt = slot_poses[j, s, 2]
+    c = math.cos(pt)
+    sn = math.sin(pt)
+    mx = beams[b, B_MX]
+    my = beams[b, B_MY]
+    return px + c * mx - sn * my, py + sn * mx + c * my, pt + beams[b, B_YAW]
+
+
 @njit(cache=True, inline="always")
 def stop_rate(d, h, tweak_d, tweak_h):
     """1 / rho (stops per metre) of a cell with totals d (m) and h (stops)."""
@@ -90,6 +104,17 @@ def fan_angle(yaw, half, n_lines, k):
 def trace_length(r, sigma, k_sigma, res):
     """How far a line must be traced to score a reading r: past the window, plus one cell."""
     return r + k_sigma * math.sqrt(sigma * sigma + res * res / 12.0) + res
+
+
+@njit(cache=True, inline="always")
+def window_lead(sigma, k_sigma, res):
+    """An upper bound of ``k_sigma * sigma_i`` over every piece of a line in cells of ``res`` m.
+
+    A piece is at most a cell's diagonal long (x^2 <= 2 res^2), so a cell whose middle
+    lies more than this before r is surely before the window: its step is only the optical
+    depth, and the square root of ``sigma_i`` can be skipped (the result is the same).
+    """
+    return k_sigma * math.sqrt(sigma * sigma + res * res / 6.0) * (1.0 + 1e-9) + 1e-12
 
 
 @njit(cache=True, inline="always")

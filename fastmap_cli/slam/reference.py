@@ -11,63 +11,24 @@ import numpy as np
 from numba import njit
 
 from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam.dp_kernels import beam_origin, gather_updates, max_trace_cells, share_array, update_buffers
+from fastmap_cli.slam.dp_kernels import gather_updates, max_trace_cells, share_array, update_buffers
 from fastmap_cli.slam.dpmap import GridGeometry, totals
-from fastmap_cli.slam.raytrace import trace_line
+from fastmap_cli.slam.scoring import score_particle
 
 
 @njit(cache=True, nogil=True)
 def naive_evaluate(od, oh, os_, prior, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, model,
                    max_cells, loglik_out, best_out, inlier_out, share_out):
-    n_particles = od.shape[0]
-    n_beams = beams.shape[0]
-    tweak_d = model[ob.M_TWEAK_D]
-    tweak_h = model[ob.M_TWEAK_H]
-    k_sigma = model[ob.M_K_SIGMA]
-    tau_max = model[ob.M_TAU_MAX]
-    robust = model[ob.M_ROBUST] > 0.0
-    share = model[ob.M_SHARE] > 0.0
+    """Score every particle against its own grid (rows of ``od, oh, os_``)."""
     lp = np.zeros(64, np.float64)
     cells = np.empty(max_cells, np.int32)
     seg = np.empty(max_cells, np.float64)
     s_in = np.empty(max_cells, np.float64)
     pd, ph = prior
-    for j in range(n_particles):
-        total = 0.0
-        for b in range(n_beams):
-            ox, oy, oyaw = beam_origin(slot_poses, j, beams, b)
-            r = beams[b, ob.B_RANGE]
-            sigma = beams[b, ob.B_SIGMA]
-            n_lines = int(beams[b, ob.B_LINES])
-            half = beams[b, ob.B_HALF]
-            length = ob.trace_length(r, sigma, k_sigma, res)
-            best_p = -1.0
-            best_k = 0
-            for k in range(n_lines):
-                ang = ob.fan_angle(oyaw, half, n_lines, k)
-                n = trace_line(ox, oy, ang, length, gx0, gy0, res, nx, ny, cells, seg, s_in)
-                tau = 0.0
-                psum = 0.0
-                for i in range(n):
-                    x = seg[i]
-                    if x <= 0.0:
-                        continue
-                    if ob.past_window(s_in[i], x, r, sigma, k_sigma):
-                        break
-                    c = cells[i]
-                    d, h = ob.cell_totals(pd[c], ph[c], od[j, c], oh[j, c], now - os_[j, c], fade_pow)
-                    tau, p = ob.cell_term(tau, x, s_in[i], d, h, r, sigma, tweak_d, tweak_h, k_sigma)
-                    psum += p
-                    if tau > tau_max:
-                        break
-                lp[k] = psum
-                if psum > best_p:
-                    best_p = psum
-                    best_k = k
-            best_out[j, b] = best_k
-            total += ob.close_reading(lp, n_lines, best_p, beams[b, ob.B_EPS], beams[b, ob.B_UNIFORM], robust,
-                                      share, share_out, inlier_out, j, b)
-        loglik_out[j] = total
+    for j in range(od.shape[0]):
+        loglik_out[j] = score_particle(j, od[j], oh[j], os_[j], pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
+                                       slot_poses, beams, model, cells, seg, s_in, lp, best_out, inlier_out,
+                                       share_out)
 
 
 @njit(cache=True, nogil=True)
