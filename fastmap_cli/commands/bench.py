@@ -24,15 +24,16 @@ def _numbers(option: str, text: str, kind):
 @click.command("bench")
 @click.option("--particles", default="10,100,1000,10000", show_default=True, help="Particle counts (comma-separated).")
 @click.option("--resolution", default="0.05,0.1", show_default=True, help="Cell sizes in metres (comma-separated).")
-@click.option("--iterations", type=click.IntRange(min=2), default=40, show_default=True,
-              help="Filter iterations timed per configuration (from the start of the log).")
+@click.option("--iterations", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Filter iterations timed per configuration, from the start of the log (0: the whole log).")
 @click.option("--no-reference", is_flag=True, help="Skip the naive grid-per-particle reference.")
-@click.option("--reference-max-gb", type=float, default=2.0, show_default=True,
+@click.option("--reference-max-gb", type=float, default=6.0, show_default=True,
               help="Skip reference runs whose grids would need more memory than this.")
 @click.option("--log", "log", default=None, metavar="RUN.mcap",
               help="Benchmark on this raw log instead of the fixed simulated assault course.")
-@click.option("--readings", type=click.Choice(["latest", "all"]), default="latest", show_default=True,
-              help="Readings per iteration: the latest of each sensor, or every new one (more sonar per iteration).")
+@click.option("--readings", type=click.Choice(["full", "latest", "all"]), default="full", show_default=True,
+              help="Readings per iteration: full = one of every sensor (6 sonar + 6 IR, repeating the last "
+                   "when a sensor has no new one); latest = the new ones, latest per sensor; all = every new one.")
 @click.option("--json", "json_path", default=None, metavar="PATH", help="Also write the rows as JSON.")
 def command(particles, resolution, iterations, no_reference, reference_max_gb, log, readings, json_path):
     """Seconds per DP-SLAM iteration (mean, p95), cells traced per second and peak memory.
@@ -50,7 +51,10 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
         raise UserError(log, "no such file")
     if json_path is not None and not Path(json_path).resolve().parent.is_dir():
         raise UserError(json_path, "directory does not exist")
-    click.echo(f"fastmap bench: {len(ns) * len(res)} configurations, {iterations} iterations each", err=True)
+    if iterations == 1:
+        raise UserError("--iterations", "need at least 2 iterations (or 0 for the whole log)")
+    each = "the whole log" if iterations == 0 else f"{iterations} iterations"
+    click.echo(f"fastmap bench: {len(ns) * len(res)} configurations, {each} each", err=True)
     rows = run_table(ns, res, iterations, reference=not no_reference, reference_max_gb=reference_max_gb,
                      log=Path(log) if log else None, progress=lambda s: click.echo(s, err=True),
                      readings=readings)

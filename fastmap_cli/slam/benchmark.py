@@ -1,10 +1,12 @@
 """The SLAM benchmark (issue 8): seconds per filter iteration, shared grid vs grid per particle.
 
 Runs on a fixed simulated assault-course log (seed 0, 5 % motion noise) with the grid
-widened to 15 x 15 m. Each configuration runs in its own subprocess so that its peak
-memory is its own; JIT compile (or cache load) time is measured apart by a warm-up on a
-tiny map before the timed iterations. "cells/s" counts the cells the scoring traverses
-(the lines of every reading, traced to the range plus the likelihood window) per second.
+widened to 15 x 15 m. The default load ("full") is the issue's: every iteration scores one
+reading of each of the 6 sonars and 6 IR sensors (a sensor without a new reading repeats its
+last one). Each configuration runs in its own subprocess so that its peak memory is its
+own; JIT compile (or cache load) time is measured apart by a warm-up on a tiny map before
+the timed iterations. "cells/s" counts the cells the scoring traverses (the lines of every
+reading, traced to the range plus the likelihood window) per second.
 """
 
 from __future__ import annotations
@@ -56,8 +58,40 @@ def _cells_traced(its, params, geo, start) -> np.ndarray:
     return np.asarray(out, np.float64)
 
 
+def every_sensor(its, description: dict, params) -> list:
+    """The iterations padded to one reading of every sensor (the "full" load).
+
+    A sensor without a reading in an iteration repeats its last range (before its first:
+    the middle of its range), taken at the iteration's last pose slot.
+    """
+    from dataclasses import replace
+
+    from fastmap_cli.slam import observation as ob
+    from fastmap_cli.slam import sensor_models as sm
+
+    kinds = [(ob.KIND_LINE, sm.mounts(description, "ir"), params.ir, sm.ir_rows),
+             (ob.KIND_FAN, sm.mounts(description, "sonar"), params.sonar, sm.sonar_rows)]
+    last = [np.full(len(m), (p.min_range + min(p.max_range, 3.0)) / 2) for _, m, p, _ in kinds]
+    out = []
+    for it in its:
+        rows = [it.beams]
+        taus = it.taus if len(it.taus) else np.array([1.0])
+        for (kind, mounts, p, make), lr in zip(kinds, last):
+            seen = np.zeros(len(mounts), bool)
+            for b in it.beams[it.beams[:, ob.B_KIND] == kind]:
+                i = np.flatnonzero(np.all(mounts == b[ob.B_MX:ob.B_YAW + 1], axis=1))
+                if len(i):
+                    seen[i[0]] = True
+                    lr[i[0]] = b[ob.B_RANGE]
+            miss = np.flatnonzero(~seen)
+            if len(miss):
+                rows.append(make(miss, lr[miss], np.full(len(miss), len(taus) - 1), mounts, p))
+        out.append(replace(it, taus=taus, beams=np.concatenate(rows)))
+    return out
+
+
 def run_one(log: Path, particles: int, resolution: float, impl: str, iterations: int, seed: int = 0,
-            readings: str = "latest") -> dict:
+            readings: str = "full") -> dict:
     """Time one configuration in this process; returns one table row."""
     from fastmap_cli.slam import observation as ob
     from fastmap_cli.slam import run as R
@@ -68,9 +102,12 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
 
     jit_s = R.warm_up()
     params = SlamParams(particles=particles, resolution=resolution, prior="none", seed=seed)
-    params.model.readings = readings
+    params.model.readings = "latest" if readings == "full" else readings
     data = R.read_log(log)
-    its = R.build_iterations(data, params)[:iterations]
+    its = R.build_iterations(data, params)
+    its = its[:iterations] if iterations > 0 else its
+    if readings == "full":
+        its = every_sensor(its, data.description, params)
     start = np.asarray(data.course.start, np.float64)
     x0, y0, x1, y1 = data.course.world
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
@@ -123,9 +160,9 @@ def naive_bytes(particles: int, resolution: float) -> int:
     return particles * n * 12
 
 
-def run_table(particles=(10, 100, 1000, 10000), resolutions=(0.05, 0.10), iterations: int = 40,
-              reference: bool = True, reference_max_gb: float = 2.0, log: Path | None = None,
-              progress=print, readings: str = "latest") -> list[dict]:
+def run_table(particles=(10, 100, 1000, 10000), resolutions=(0.05, 0.10), iterations: int = 0,
+              reference: bool = True, reference_max_gb: float = 6.0, log: Path | None = None,
+              progress=print, readings: str = "full") -> list[dict]:
     """Every configuration in its own subprocess; rows for the shared grid and the reference."""
     tmp = Path(tempfile.gettempdir()) / "fastmap-bench"
     tmp.mkdir(exist_ok=True)
@@ -177,6 +214,11 @@ def format_table(rows: list[dict]) -> str:
         if (1000, res) in shared and (10000, res) in shared:
             ratio = shared[(10000, res)]["mean_s"] / shared[(1000, res)]["mean_s"]
             lines.append(f"time(10000) / time(1000) at {res:.2f} m: {ratio:.1f}")
+        ups = [(n, r["speedup_vs_reference"]) for (n, rr), r in sorted(shared.items())
+               if rr == res and "speedup_vs_reference" in r]
+        if ups:
+            lines.append(f"speed-up over the reference at {res:.2f} m: "
+                         + ", ".join(f"{u:.1f}x at N={n}" for n, u in ups))
     return "\n".join(lines)
 
 

@@ -95,83 +95,69 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
             top = walk.restore(rd, rh, rs, undo, top, marks[depth])
 
 
-@njit(cache=True, nogil=True)
-def gather_updates(j, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
-                   hkey, hgen, hidx, gen, u_cell, u_dd, u_dh):
-    """Particle j's map update for one iteration, summed per cell in first-visit order.
+@njit(cache=True, nogil=True, inline="always")
+def line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
+                 u_dd, u_dh):
+    """Particle j's map update along line k of reading b; returns n, the cells updated.
 
-    Every line is free space up to its range r; the cell at r gets a stop on IR lines and
-    on the best line of a sonar fan (thesis 4.4.2); everything is weighted by the reading's
-    inlier weight. With ``share`` of shape (N, B, lines) (not (1, 1, 1)) every fan line's end
-    gets its share of the stop instead. Fills ``u_cell, u_dd, u_dh`` and returns how many cells. ``hkey/hgen/
-    hidx`` are a scratch hash (power-of-two size) with generation ``gen``.
+    Fills ``cells[:n]`` (distinct, from the sensor outwards) and their increments
+    ``u_dd[:n]`` (m) and ``u_dh[:n]`` (stops). Every line is free space up to its range r;
+    the cell at r gets a stop on IR lines and on the best line of a sonar fan (thesis
+    4.4.2); everything is weighted by the reading's inlier weight. With ``share`` of shape
+    (N, B, lines) (not (1, 1, 1)) every fan line's end gets its share of the stop instead.
     """
-    hmask = hkey.shape[0] - 1
-    shared_stops = share.shape[2] > 1
+    ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
+    r = beams[b, ob.B_RANGE]
+    n_lines = int(beams[b, ob.B_LINES])
+    w_in = np.float64(inlier[j, b])
+    free_w = beams[b, ob.B_FREE_W] * w_in
+    stop_w = beams[b, ob.B_STOP_W] * w_in
+    ang = ob.fan_angle(oyaw, beams[b, ob.B_HALF], n_lines, k)
+    n = trace_line(ox, oy, ang, r, gx0, gy0, res, nx, ny, cells, seg, s_in)
+    if n == 0:
+        return 0
+    reaches = ob.line_reaches(s_in[n - 1], seg[n - 1], r)
+    if int(beams[b, ob.B_KIND]) == ob.KIND_LINE:
+        stop_line = True
+    elif share.shape[2] > 1:
+        stop_line = True
+        stop_w = stop_w * np.float64(share[j, b, k])
+    else:
+        stop_line = k == best[j, b]
     m = 0
-    for b in range(beams.shape[0]):
-        ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
-        r = beams[b, ob.B_RANGE]
-        n_lines = int(beams[b, ob.B_LINES])
-        half = beams[b, ob.B_HALF]
-        kind = int(beams[b, ob.B_KIND])
-        w_in = np.float64(inlier[j, b])
-        free_w = beams[b, ob.B_FREE_W] * w_in
-        stop_w = beams[b, ob.B_STOP_W] * w_in
-        for k in range(n_lines):
-            ang = ob.fan_angle(oyaw, half, n_lines, k)
-            n = trace_line(ox, oy, ang, r, gx0, gy0, res, nx, ny, cells, seg, s_in)
-            if n == 0:
-                continue
-            reaches = ob.line_reaches(s_in[n - 1], seg[n - 1], r)
-            line_stop_w = stop_w
-            if kind == ob.KIND_LINE:
-                stop_line = True
-            elif shared_stops:
-                stop_line = True
-                line_stop_w = stop_w * np.float64(share[j, b, k])
-            else:
-                stop_line = k == best[j, b]
-            for i in range(n):
-                x = seg[i]
-                if x <= 0.0:
-                    continue
-                c = cells[i]
-                is_stop = stop_line and reaches and i == n - 1
-                dd, dh = ob.update_deltas(x, is_stop, free_w, line_stop_w)
-                q = slot_of_small(c, hmask)
-                while True:
-                    if hgen[q] != gen:
-                        hgen[q] = gen
-                        hkey[q] = c
-                        hidx[q] = m
-                        u_cell[m] = c
-                        u_dd[m] = dd
-                        u_dh[m] = dh
-                        m += 1
-                        break
-                    if hkey[q] == c:
-                        t = hidx[q]
-                        u_dd[t] += dd
-                        u_dh[t] += dh
-                        break
-                    q = (q + 1) & hmask
+    for i in range(n):
+        x = seg[i]
+        if x <= 0.0:
+            continue
+        dd, dh = ob.update_deltas(x, stop_line and reaches and i == n - 1, free_w, stop_w)
+        cells[m] = cells[i]
+        u_dd[m] = dd
+        u_dh[m] = dh
+        m += 1
     return m
 
 
-@njit(cache=True, nogil=True, inline="always")
-def slot_of_small(cell, mask):
-    return ((np.int64(cell) * np.int64(2654435761)) >> np.int64(7)) & mask
+@njit(cache=True, nogil=True)
+def write_dense(j, vd, vh, vs, fade_pow, now, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, bufs):
+    """Write particle j's readings into the dense map ``(vd, vh, vs)`` (its own grid, or the
+    root's), line after line."""
+    cells, seg, s_in, u_dd, u_dh = bufs
+    for b in range(beams.shape[0]):
+        for k in range(int(beams[b, ob.B_LINES])):
+            n = line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny,
+                             cells, seg, s_in, u_dd, u_dh)
+            for i in range(n):
+                c = cells[i]
+                age = now - vs[c]
+                vd[c] = ob.accumulate(ob.faded(vd[c], age, fade_pow), u_dd[i])
+                vh[c] = ob.accumulate(ob.faded(vh[c], age, fade_pow), u_dh[i])
+                vs[c] = now
 
 
-def update_buffers(beams: np.ndarray, max_cells: int):
-    """Scratch arrays for gather_updates: (cells, seg, s_in, hkey, hgen, hidx, u_cell, u_dd, u_dh)."""
-    lines = int(np.sum(beams[:, ob.B_LINES])) if len(beams) else 1
-    cap = max(lines * max_cells, 16)
-    hsize = 1 << int(np.ceil(np.log2(2 * cap)))
+def write_buffers(max_cells: int):
+    """Scratch arrays for line_updates: (cells, seg, s_in, u_dd, u_dh)."""
     return (np.empty(max_cells, np.int32), np.empty(max_cells, np.float64), np.empty(max_cells, np.float64),
-            np.zeros(hsize, np.int32), np.zeros(hsize, np.int32), np.zeros(hsize, np.int32),
-            np.empty(cap, np.int32), np.empty(cap, np.float64), np.empty(cap, np.float64))
+            np.empty(max_cells, np.float64), np.empty(max_cells, np.float64))
 
 
 @njit(cache=True, nogil=True)
@@ -220,76 +206,73 @@ def plan_commit(T, node, idx, mark):
 
 
 @njit(cache=True, nogil=True)
-def _write_run(i, t, n, fresh, u_cell, u_dd, u_dh, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gstate,
-               fade_pow, now, start, stop):
-    """Write updates i.. of node t until done (returns n) or until a new entry finds the
-    table full (returns the index of that update). A new entry starts from the value of
-    t's map there: the unlaid ancestors from ``start`` up to ``stop``, else the laid view."""
+def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gstate, fade_pow, now, start, stop,
+                 slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, bufs):
+    """Write survivor j's readings into node t's table, line after line, from position
+    ``pos = [b, k, i, n]`` (reading, line, cell, cells of the traced line or -1) on.
+
+    Returns True when done, False (``pos`` kept) when a new entry finds the table full.
+    A new entry starts from the value of t's map there: the unlaid ancestors from ``start``
+    up to ``stop``, else the view the walk has laid in the root arrays.
+    """
+    cells, seg, s_in, u_dd, u_dh = bufs
     cap = np.int64(1) << tcls[t]
-    while i < n:
-        c = u_cell[i]
-        s = np.int64(-1) if fresh else g.find_slot(toff, tcls, slots, t, c)
-        if s < 0:
-            if 4 * (tcnt[t] + 1) > 3 * cap:
-                return i
-            if start == stop:
-                od, oh, ost = rd[c], rh[c], rs[c]
-            else:
-                od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
-            s = g.place_new(toff, tcls, tcnt, slots, gstate, t, c)
-        else:
-            od, oh, ost = fv[s, 1], fv[s, 2], slots[s, 3]
-        age = now - ost
-        fv[s, 1] = ob.accumulate(ob.faded(od, age, fade_pow), u_dd[i])
-        fv[s, 2] = ob.accumulate(ob.faded(oh, age, fade_pow), u_dh[i])
-        slots[s, 3] = now
-        i += 1
-    return i
-
-
-@njit(cache=True, nogil=True)
-def _write_cells(t, n, u_cell, u_dd, u_dh, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
-                 start, stop):
-    """Add the summed updates of n distinct cells to node t's table, growing it as entries
-    arrive (one probe per cell). Returns the pool (it may have been grown)."""
-    fresh = tables[1][t] < 0
-    need = n if fresh else 1   # a fresh node: every cell is new
-    i = 0
-    if not fresh:
-        i = _write_run(0, t, n, False, u_cell, u_dd, u_dh, parent, tables[0], tables[1], tables[2], pool[0],
-                       pool[1], root[0], root[1], root[2], gstate, fade_pow, now, start, stop)
-    while i < n:
-        while not g.tab_reserve(tables, pool, gstate, fheads, t, need):
-            pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(4) * (tables[2][t] + need) + 64)
-        i = _write_run(i, t, n, fresh, u_cell, u_dd, u_dh, parent, tables[0], tables[1], tables[2], pool[0],
-                       pool[1], root[0], root[1], root[2], gstate, fade_pow, now, start, stop)
-        fresh = False
-        need = 1
-    return pool
+    b, k, i, n = pos[0], pos[1], pos[2], pos[3]
+    while b < beams.shape[0]:
+        while k < int(beams[b, ob.B_LINES]):
+            if n < 0:
+                n = line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny,
+                                 cells, seg, s_in, u_dd, u_dh)
+                i = 0
+            while i < n:
+                c = cells[i]
+                s = g.find_slot(toff, tcls, slots, t, c)
+                if s < 0:
+                    if 4 * (tcnt[t] + 1) > 3 * cap:
+                        pos[0], pos[1], pos[2], pos[3] = b, k, i, n
+                        return False
+                    if start == stop:
+                        od, oh, ost = rd[c], rh[c], rs[c]
+                    else:
+                        od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
+                    s = g.place_new(toff, tcls, tcnt, slots, gstate, t, c)
+                else:
+                    od, oh, ost = fv[s, 1], fv[s, 2], slots[s, 3]
+                age = now - ost
+                fv[s, 1] = ob.accumulate(ob.faded(od, age, fade_pow), u_dd[i])
+                fv[s, 2] = ob.accumulate(ob.faded(oh, age, fade_pow), u_dh[i])
+                slots[s, 3] = now
+                i += 1
+            n = -1
+            k += 1
+        k = 0
+        b += 1
+    return True
 
 
 @njit(cache=True, nogil=True)
 def _write_target(t, j, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, nx, ny,
-                  slot_poses, beams, best, inlier, share, bufs, hg, start, stop):
+                  slot_poses, beams, best, inlier, share, bufs, cells_each, start, stop):
     """Write survivor j's readings under node t; the walk stands at t's frontier ``stop``
     and t's map below it is the nodes from ``start`` up. Returns the pool."""
-    cells, seg, s_in, hkey, hgen, hidx, u_cell, u_dd, u_dh = bufs
-    rd, rh, rs = root
-    n = gather_updates(j, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
-                       hkey, hgen, hidx, hg, u_cell, u_dd, u_dh)
     if t == at.ROOT:
-        for i in range(n):
-            c = u_cell[i]
-            age = now - rs[c]
-            rd[c] = ob.accumulate(ob.faded(rd[c], age, fade_pow), u_dd[i])
-            rh[c] = ob.accumulate(ob.faded(rh[c], age, fade_pow), u_dh[i])
-            rs[c] = now
+        write_dense(j, root[0], root[1], root[2], fade_pow, now, slot_poses, beams, best, inlier, share,
+                    gx0, gy0, res, nx, ny, bufs)
         return pool
     if (gstate[0] - gstate[2]) * 4 > gstate[2] + (1 << 20):
         # freed blocks of classes nobody asks for: slide the live tables down
         g.compact(tables, alive, pool, gstate, fheads)
-    return _write_cells(t, n, u_cell, u_dd, u_dh, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
-                        start, stop)
+    # a fresh node gets a table for about the cells one survivor writes; any table grows as needed
+    need = max(np.int64(cells_each), np.int64(1)) if tables[1][t] < 0 else np.int64(0)
+    pos = np.array([0, 0, 0, -1], np.int64)
+    while True:
+        while need > 0 and not g.tab_reserve(tables, pool, gstate, fheads, t, need):
+            pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(4) * (tables[2][t] + need) + 64)
+        if _write_lines(pos, t, j, parent, tables[0], tables[1], tables[2], pool[0], pool[1], root[0], root[1],
+                        root[2], gstate, fade_pow, now, start, stop, slot_poses, beams, best, inlier, share,
+                        gx0, gy0, res, nx, ny, bufs):
+            return pool
+        need = np.int64(1)
 
 
 @njit(cache=True, nogil=True)
@@ -313,7 +296,6 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, 
     start, items = walk.group_by_node(front, cap)
     undo = np.empty((room + 1, 4), np.int32)
     marks = np.empty(events.shape[0] + 1, np.int64)
-    hg = bufs[4].max()
     top = np.int64(0)
     depth = 0
     for q in range(events.shape[0]):
@@ -328,10 +310,9 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, 
                 t = tgt_node[m]
                 # a laid target's absent cells read the view; an unlaid one's start above it
                 first = t if laid[t] else parent[t]
-                hg += 1
                 pool = _write_target(t, tgt_src[m], parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
-                                     gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs, hg,
-                                     first, v)
+                                     gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs,
+                                     cells_each, first, v)
         else:
             depth -= 1
             top = walk.restore(rd, rh, rs, undo, top, marks[depth])

@@ -112,8 +112,8 @@ class SharedMap:
                                   geo.nx, geo.ny, tgt_node, tgt_src, np.ascontiguousarray(slot_poses, np.float64),
                                   np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                                   np.ascontiguousarray(inlier, np.float32), self._share,
-                                  dk.update_buffers(beams, dk.max_trace_cells(beams, self.model, geo.resolution)),
-                                  dk.cells_written(beams, geo.resolution))
+                                  dk.write_buffers(dk.max_trace_cells(beams, self.model, geo.resolution)),
+                                  0.7 * dk.cells_written(beams, geo.resolution))
         self.pool = dk.prune(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
                              old, new_node, self._held)
         self.node = new_node

@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam.dp_kernels import gather_updates, max_trace_cells, share_array, update_buffers
+from fastmap_cli.slam.dp_kernels import max_trace_cells, share_array, write_buffers, write_dense
 from fastmap_cli.slam.dpmap import GridGeometry, totals
 from fastmap_cli.slam.scoring import score_particle
 
@@ -33,19 +33,10 @@ def naive_evaluate(od, oh, os_, prior, fade_pow, now, gx0, gy0, res, nx, ny, slo
 
 @njit(cache=True, nogil=True)
 def naive_insert(od, oh, os_, rows, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs):
-    cells, seg, s_in, hkey, hgen, hidx, u_cell, u_dd, u_dh = bufs
-    gen = hgen.max()
     for q in range(rows.shape[0]):
         j = rows[q]
-        gen += 1
-        n = gather_updates(j, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
-                           hkey, hgen, hidx, gen, u_cell, u_dd, u_dh)
-        for i in range(n):
-            c = u_cell[i]
-            age = now - os_[j, c]
-            od[j, c] = ob.accumulate(ob.faded(od[j, c], age, fade_pow), u_dd[i])
-            oh[j, c] = ob.accumulate(ob.faded(oh[j, c], age, fade_pow), u_dh[i])
-            os_[j, c] = now
+        write_dense(j, od[j], oh[j], os_[j], fade_pow, now, slot_poses, beams, best, inlier, share,
+                    gx0, gy0, res, nx, ny, bufs)
 
 
 class NaiveMap:
@@ -91,7 +82,7 @@ class NaiveMap:
                          geo.resolution, geo.nx, geo.ny, np.ascontiguousarray(slot_poses, np.float64),
                          np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                          np.ascontiguousarray(inlier, np.float32), self._share,
-                         update_buffers(beams, max_trace_cells(beams, self.model, geo.resolution)))
+                         write_buffers(max_trace_cells(beams, self.model, geo.resolution)))
         if not np.array_equal(idx, np.arange(self.n)):
             self.od = self.od[idx]
             self.oh = self.oh[idx]
