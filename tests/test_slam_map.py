@@ -7,7 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fastmap_cli.slam import ancestry as at
+from fastmap_cli.slam import dp_kernels as dk
 from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam import walk
 from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
 from fastmap_cli.slam.reference import NaiveMap
 
@@ -84,6 +86,58 @@ def test_shared_grid_equals_grid_per_particle(seed, n, iterations, fade, with_pr
                 assert np.array_equal(a, b)
 
     drive([shared, naive], rng, n, iterations, geo, compare)
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), estimate=st.sampled_from([0.0, 1e9]))
+def test_writing_walk_laid_or_probed_gives_the_same_maps(seed, estimate):
+    """estimate 0 lays no node but the root (every survivor probes its ancestors); 1e9 lays all."""
+    rng = np.random.default_rng(seed)
+    n = 12
+    geo = GridGeometry(0.0, 0.0, 0.05, 40, 32)
+    model = ob.model_vector(0.1, 1.0 / 3.0)
+    shared = SharedMap(n, geo, model, pool_slots=64, write_estimate=estimate)
+    naive = NaiveMap(n, geo, model)
+
+    def compare(it):
+        for j in range(n):
+            for a, b in zip(shared.observed(j), naive.observed(j)):
+                assert np.array_equal(a, b), f"particle {j} differs after iteration {it}"
+
+    drive([shared, naive], rng, n, 25, geo, compare)
+
+
+def test_walk_lays_each_nodes_map_and_restores_the_root():
+    rng = np.random.default_rng(11)
+    n = 16
+    geo = GridGeometry(0.0, 0.0, 0.05, 40, 32)
+    shared = SharedMap(n, geo, ob.model_vector(0.1, 1.0 / 3.0), pool_slots=64)
+    drive([shared], rng, n, 30, geo)
+    assert shared.tree_nodes > 3
+    root_before = tuple(a.copy() for a in shared.root)
+    cap = len(shared.tree[0])
+    count = walk.subtree_counts(shared.tree[0], shared.node, cap)
+    events, room, laid = walk.walk_events(shared.tree, shared.tables[2], count, 1.0, 0.0)
+    assert laid[at.live_nodes(shared.tree)].all()
+    undo = np.empty((room + 1, 4), np.int32)
+    marks, top, entered = [], 0, 0
+    for e in events:
+        if e > 0:
+            marks.append(top)
+            top = walk.lay_node(shared.tables[0], shared.tables[1], shared.pool[0], *shared.root, undo, top, e - 1)
+            # the root arrays now hold the map of node e - 1, as painting it gives
+            d = np.empty(geo.n_cells, np.float32)
+            h = np.empty(geo.n_cells, np.float32)
+            s = np.empty(geo.n_cells, np.int32)
+            dk.paint_map(shared.tree[0], shared.tables, shared.pool, root_before, int(e - 1), d, h, s)
+            assert np.array_equal(shared.root[0], d) and np.array_equal(shared.root[1], h)
+            assert np.array_equal(shared.root[2], s)
+            entered += 1
+        else:
+            top = walk.restore(*shared.root, undo, top, marks.pop())
+    assert entered == shared.tree_nodes and top == 0
+    for a, b in zip(shared.root, root_before):
+        assert np.array_equal(a, b)
 
 
 def test_ancestry_invariants_after_many_random_iterations():

@@ -263,7 +263,12 @@ def _write_target(t, j, parent, tables, alive, pool, gstate, fheads, root, fade_
         # freed blocks of classes nobody asks for: slide the live tables down
         g.compact(tables, alive, pool, gstate, fheads)
     # a fresh node gets a table for about the cells one survivor writes; any table grows as needed
-    need = max(np.int64(cells_each), np.int64(1)) if tables[1][t] < 0 else np.int64(0)
+    need = np.int64(0)
+    if tables[1][t] < 0:
+        most = np.int64(0)   # no more than every line's buffer full
+        for b in range(beams.shape[0]):
+            most += np.int64(beams[b, ob.B_LINES]) * bufs[0].shape[0]
+        need = max(min(np.int64(cells_each), most), np.int64(1))
     pos = np.array([0, 0, 0, -1], np.int64)
     while True:
         while need > 0 and not g.tab_reserve(tables, pool, gstate, fheads, t, need):

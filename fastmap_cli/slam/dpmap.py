@@ -60,8 +60,11 @@ class SharedMap:
 
     def __init__(self, n_particles: int, geometry: GridGeometry, model: np.ndarray, *,
                  prior_d: np.ndarray | None = None, prior_h: np.ndarray | None = None,
-                 fade: float = 1.0, pool_slots: int | None = None):
+                 fade: float = 1.0, pool_slots: int | None = None, write_estimate: float = 0.7):
+        """``write_estimate`` scales the estimate of the cells one survivor writes, which sizes
+        a fresh node's table and decides which nodes the writing walk lays (``walk``)."""
         self.n = int(n_particles)
+        self.write_estimate = float(write_estimate)
         self.geo = geometry
         self.model = np.asarray(model, np.float64)
         nc = geometry.n_cells
@@ -113,7 +116,7 @@ class SharedMap:
                                   np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                                   np.ascontiguousarray(inlier, np.float32), self._share,
                                   dk.write_buffers(dk.max_trace_cells(beams, self.model, geo.resolution)),
-                                  0.7 * dk.cells_written(beams, geo.resolution))
+                                  self.write_estimate * dk.cells_written(beams, geo.resolution))
         self.pool = dk.prune(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
                              old, new_node, self._held)
         self.node = new_node

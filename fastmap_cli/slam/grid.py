@@ -218,6 +218,8 @@ def tab_reserve(tables, pool, gstate, fheads, n, extra):
     new_cls = MIN_CLASS
     while 3 * (np.int64(1) << new_cls) < 4 * need:
         new_cls += 1
+    if new_cls > MAX_CLASS:
+        raise MemoryError("a grid table would exceed 2**30 slots")
     off = alloc_block(pool, gstate, fheads, new_cls)
     if off < 0:
         return False

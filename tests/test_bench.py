@@ -1,0 +1,61 @@
+"""The SLAM benchmark: the issue's sensor load, its table and JSON (never its timings)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from fastmap_cli.devices.sim.run import run_sim
+from fastmap_cli.slam import benchmark as B
+from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam import run as R
+from fastmap_cli.slam.params import SlamParams
+from tests.cli_runner import run_cli
+
+
+def test_full_load_is_one_reading_of_every_sensor(tmp_path):
+    log = tmp_path / "run.mcap"
+    run_sim("corridor", log, seed=2, progress=None)
+    params = SlamParams()
+    data = R.read_log(log)
+    its = R.build_iterations(data, params)
+    full = B.every_sensor(its, data.description, params)
+    assert len(full) == len(its)
+    for it, f in zip(its, full):
+        kinds = f.beams[:, ob.B_KIND]
+        assert np.sum(kinds == ob.KIND_LINE) == 6 and np.sum(kinds == ob.KIND_FAN) == 6
+        # each sensor once: six distinct mounts per kind
+        for kind in (ob.KIND_LINE, ob.KIND_FAN):
+            mounts = f.beams[kinds == kind][:, ob.B_MX:ob.B_YAW + 1]
+            assert len(np.unique(mounts, axis=0)) == 6
+        # the real readings come first, unchanged; padded ones sit at a valid pose slot
+        assert np.array_equal(f.beams[:len(it.beams)], it.beams)
+        assert f.beams[:, ob.B_SLOT].max() < len(f.taus)
+        assert np.all(f.beams[:, ob.B_RANGE] > 0)
+
+
+def test_bench_writes_a_row_per_configuration(tmp_path):
+    log = tmp_path / "run.mcap"
+    run_sim("corridor", log, seed=2, progress=None)
+    out = tmp_path / "bench.json"
+    code, stdout, stderr = run_cli(["bench", "--particles", "5,20", "--resolution", "0.1", "--iterations", "3",
+                                    "--log", log, "--json", out])
+    assert code == 0, stderr
+    rows = json.loads(out.read_text())
+    assert [(r["impl"], r["particles"]) for r in rows] == [("shared", 5), ("naive", 5), ("shared", 20), ("naive", 20)]
+    for r in rows:
+        assert r["iterations"] == 3 and r["resolution"] == 0.1
+        assert r["sonar_per_iteration"] == 6.0 and r["ir_per_iteration"] == 6.0
+        assert r["mean_s"] > 0 and r["p95_s"] >= r["mean_s"] * 0.5 and r["peak_memory_mb"] > 0
+        assert r["cells_per_s"] > 0
+    assert "speedup_vs_reference" in rows[0] and "speed-up over the reference at 0.10 m" in stdout
+
+
+def test_bench_rejects_bad_options(tmp_path):
+    code, _, stderr = run_cli(["bench", "--particles", "10,x"])
+    assert code == 2 and "--particles" in stderr
+    code, _, stderr = run_cli(["bench", "--iterations", "1"])
+    assert code == 2 and "--iterations" in stderr
+    code, _, stderr = run_cli(["bench", "--log", tmp_path / "missing.mcap"])
+    assert code == 2 and "no such file" in stderr
