@@ -125,6 +125,7 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
         f.step(np.array([0.05, 0, 0]), 0.3, np.zeros(1), _tiny_beam(its))
         jit_s += time.perf_counter() - t
     dpmap = cls(particles, geo, model)
+    R.settle_memory()
     pf = ParticleFilter(dpmap, start, np.random.default_rng(seed), params.motion, params.filter,
                         float(data.description["wheels"]["base_radius"]), keep_history=False)
     seconds = []

@@ -33,6 +33,11 @@ class GridGeometry:
     nx: int
     ny: int
 
+    def __post_init__(self):
+        # the kernels are compiled per argument type: an int origin would compile them again
+        for name, kind in (("x0", float), ("y0", float), ("resolution", float), ("nx", int), ("ny", int)):
+            object.__setattr__(self, name, kind(getattr(self, name)))
+
     @property
     def origin(self) -> tuple[float, float]:
         return (self.x0, self.y0)

@@ -13,6 +13,7 @@ from the odometry deltas, scan-consistency scores instead of truth metrics.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import math
 import os
@@ -64,6 +65,14 @@ class LogData:
 
 
 # ----------------------------------------------------------------------------- input
+
+
+def settle_memory() -> None:
+    """Collect once, then exempt everything alive (the log, the iterations) from later
+    collections: a full collection over the decoded log's objects otherwise stalls a
+    filter iteration by about 0.3 s now and then."""
+    gc.collect()
+    gc.freeze()
 
 
 def read_log(path) -> LogData:
@@ -276,6 +285,7 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
     outdir.mkdir(parents=True, exist_ok=True)
 
     jit_s = warm_up()
+    settle_memory()
     model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
                             params.model.robust_update, params.sonar.share_stops)
     dpmap = SharedMap(params.particles, geo, model, prior_d=prior_d, prior_h=prior_h, fade=params.map.fade)
@@ -435,6 +445,7 @@ def run_laser_slam(log, params: SlamParams, outdir, progress: Callable[[int, int
     outdir.mkdir(parents=True, exist_ok=True)
 
     jit_s = warm_up()
+    settle_memory()
     model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
                             params.model.robust_update)
     dpmap = SharedMap(params.particles, geo, model, fade=params.map.fade)
