@@ -216,7 +216,10 @@ def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gst
     up to ``stop``, else the view the walk has laid in the root arrays.
     """
     cells, seg, s_in, u_dd, u_dh = bufs
-    cap = np.int64(1) << tcls[t]
+    cls = tcls[t]
+    cap = np.int64(1) << cls
+    mask = cap - 1
+    off = toff[t]
     b, k, i, n = pos[0], pos[1], pos[2], pos[3]
     while b < beams.shape[0]:
         while k < int(beams[b, ob.B_LINES]):
@@ -226,16 +229,24 @@ def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gst
                 i = 0
             while i < n:
                 c = cells[i]
-                s = g.find_slot(toff, tcls, slots, t, c)
-                if s < 0:
+                # the probe is written out (an inlined helper with its own loop slows this loop)
+                q = g.slot_of(c, cls)
+                key = slots[off + q, 0]
+                while key != c and key != g.EMPTY:
+                    q = (q + 1) & mask
+                    key = slots[off + q, 0]
+                s = off + q
+                if key == g.EMPTY:
                     if 4 * (tcnt[t] + 1) > 3 * cap:
                         pos[0], pos[1], pos[2], pos[3] = b, k, i, n
                         return False
                     if start == stop:
                         od, oh, ost = rd[c], rh[c], rs[c]
                     else:
-                        od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
-                    s = g.place_new(toff, tcls, tcnt, slots, gstate, t, c)
+                        od, oh, ost = g.lookup_below(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
+                    slots[s, 0] = c      # the empty slot the probe ended on is the entry's place
+                    tcnt[t] += 1
+                    gstate[1] += 1
                 else:
                     od, oh, ost = fv[s, 1], fv[s, 2], slots[s, 3]
                 age = now - ost

@@ -295,6 +295,12 @@ def lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell)
 
 
 @njit(cache=True, nogil=True)
+def lookup_below(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell):
+    """:func:`lookup_a` as a called (not inlined) function, for rare paths in hot loops."""
+    return lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell)
+
+
+@njit(cache=True, nogil=True)
 def lookup(parent, tables, pool, root, start, cell):
     """(d, h, stamp) of ``cell`` in the map of node ``start`` (not for hot loops)."""
     return lookup_a(parent, tables[0], tables[1], tables[2], pool[0], pool[1], root[0], root[1], root[2],
