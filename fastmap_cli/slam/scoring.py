@@ -19,12 +19,13 @@ from fastmap_cli.slam.raytrace import trace_line
 
 
 @njit(cache=True, nogil=True, inline="always")
-def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, now, r, sigma, lead,
+def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now, r, sigma, lead,
                   tweak_d, tweak_h, k_sigma, tau_max):
     """The stop-sum of a traced line of n cells for a reading r (thesis eq. 4.2).
 
     ``lead`` is :func:`observation.window_lead` for this line: cells whose middle lies
     more than ``lead`` before r only add optical depth (no square root, no exponentials).
+    Without ``fading`` the stamps are not read (every age gives the same value then).
     """
     tau = 0.0
     psum = 0.0
@@ -33,7 +34,8 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, now, r, sig
         if x <= 0.0:
             continue
         c = cells[i]
-        d, h = ob.cell_totals(pd[c], ph[c], vd[c], vh[c], now - vs[c], fade_pow)
+        age = now - vs[c] if fading else 0
+        d, h = ob.cell_totals(pd[c], ph[c], vd[c], vh[c], age, fade_pow)
         if s_in[i] + 0.5 * x + lead < r:
             tau += x * ob.stop_rate(d, h, tweak_d, tweak_h)
         else:
@@ -61,6 +63,7 @@ def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny, 
     tau_max = model[ob.M_TAU_MAX]
     robust = model[ob.M_ROBUST] > 0.0
     share = model[ob.M_SHARE] > 0.0
+    fading = fade_pow.shape[0] > 1 and fade_pow[1] != 1.0
     total = 0.0
     for b in range(beams.shape[0]):
         ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
@@ -75,7 +78,7 @@ def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny, 
         for k in range(n_lines):
             ang = ob.fan_angle(oyaw, half, n_lines, k)
             n = trace_line(ox, oy, ang, length, gx0, gy0, res, nx, ny, cells, seg, s_in)
-            psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, now, r, sigma, lead,
+            psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now, r, sigma, lead,
                                  tweak_d, tweak_h, k_sigma, tau_max)
             lp[k] = psum
             if psum > best_p:
