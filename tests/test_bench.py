@@ -52,6 +52,23 @@ def test_bench_writes_a_row_per_configuration(tmp_path):
     assert "speedup_vs_reference" in rows[0] and "speed-up over the reference at 0.10 m" in stdout
 
 
+def test_target_lines_say_met_or_missed():
+    def row(impl, n, mean, mb=100.0, up=None):
+        r = {"impl": impl, "particles": n, "resolution": 0.05, "mean_s": mean, "peak_memory_mb": mb}
+        if up is not None:
+            r["speedup_vs_reference"] = up
+        return r
+    rows = [row("shared", 100, 0.01, up=3.0), row("shared", 1000, 0.09, up=4.0), row("shared", 10000, 1.2, mb=3000.0)]
+    lines = B.target_lines(rows)
+    assert "target 1000 particles <= 0.1 s/iteration: 0.090 s, met" in lines
+    assert "target 10000 particles <= 1 s/iteration: 1.200 s, MISSED" in lines
+    assert any(line.startswith("target time(10000) / time(1000) <= 11: 13.3, MISSED") for line in lines)
+    assert any(line.startswith("target memory at 10000 <= 2 GiB: 3000 MB, MISSED") for line in lines)
+    assert any(line.endswith("3.0x, 4.0x, met") for line in lines)
+    rows[1]["speedup_vs_reference"] = 2.0     # no longer growing with N
+    assert any(line.endswith("3.0x, 2.0x, MISSED") for line in B.target_lines(rows))
+
+
 def test_bench_rejects_bad_options(tmp_path):
     code, _, stderr = run_cli(["bench", "--particles", "10,x"])
     assert code == 2 and "--particles" in stderr

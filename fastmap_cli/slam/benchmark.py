@@ -197,6 +197,36 @@ def run_table(particles=(10, 100, 1000, 10000), resolutions=(0.05, 0.10), iterat
     return rows
 
 
+# issue 8's targets at 5 cm on the 15 x 15 m map: seconds per iteration, and memory at 10,000
+TARGETS = {1000: 0.10, 10000: 1.0}
+TARGET_RATIO = 11.0
+TARGET_MEMORY_MB = 2048.0
+
+
+def target_lines(rows: list[dict]) -> list[str]:
+    """One line per target of issue 8 that these rows measure: the number and met / missed."""
+    shared = {r["particles"]: r for r in rows if r["impl"] == "shared" and "mean_s" in r and r["resolution"] == 0.05}
+    out = []
+    verdict = lambda ok: "met" if ok else "MISSED"
+    for n, limit in TARGETS.items():
+        if n in shared:
+            t = shared[n]["mean_s"]
+            out.append(f"target {n} particles <= {limit:g} s/iteration: {t:.3f} s, {verdict(t <= limit)}")
+    if 1000 in shared and 10000 in shared:
+        ratio = shared[10000]["mean_s"] / shared[1000]["mean_s"]
+        out.append(f"target time(10000) / time(1000) <= {TARGET_RATIO:g}: {ratio:.1f}, {verdict(ratio <= TARGET_RATIO)}")
+    if 10000 in shared:
+        mb = shared[10000]["peak_memory_mb"]
+        out.append(f"target memory at 10000 <= 2 GiB: {mb:.0f} MB, {verdict(mb <= TARGET_MEMORY_MB)}")
+    ups = [(n, r["speedup_vs_reference"]) for n, r in sorted(shared.items()) if n >= 100 and "speedup_vs_reference" in r]
+    if ups:
+        faster = all(u > 1.0 for _, u in ups)
+        growing = all(b[1] > a[1] for a, b in zip(ups, ups[1:]))
+        out.append(f"target faster than the reference at >= 100, growing with N: "
+                   + ", ".join(f"{u:.1f}x" for _, u in ups) + f", {verdict(faster and growing)}")
+    return out
+
+
 def format_table(rows: list[dict]) -> str:
     head = (f"{'impl':7s} {'N':>6s} {'res':>5s} {'sonar+ir':>8s} {'mean s/it':>10s} {'p95 s/it':>9s} "
             f"{'Mcells/s':>9s} {'peak MB':>8s} {'jit s':>6s} {'speedup':>8s}")
@@ -220,7 +250,7 @@ def format_table(rows: list[dict]) -> str:
         if ups:
             lines.append(f"speed-up over the reference at {res:.2f} m: "
                          + ", ".join(f"{u:.1f}x at N={n}" for n, u in ups))
-    return "\n".join(lines)
+    return "\n".join(lines + target_lines(rows))
 
 
 def main(argv=None) -> None:
