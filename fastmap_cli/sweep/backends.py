@@ -24,6 +24,7 @@ import os
 import queue
 import signal
 import threading
+import time
 import uuid
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable
@@ -138,6 +139,11 @@ def _how_it_died(process) -> str:
         return "exit status unknown"
     process.join(timeout=5)
     code = process.exitcode
+    # the executor's own thread may be reaping the same child: its status shows up a moment later
+    deadline = time.monotonic() + 2.0
+    while code is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+        code = process.exitcode
     if code is None:
         return "exit status unknown"
     if code < 0:
