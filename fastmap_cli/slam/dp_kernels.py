@@ -70,8 +70,7 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
     pd, ph = prior
     events, room, laid = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
-    undo = np.empty((room + 1, 4), np.int32)
-    marks = np.empty(events.shape[0] + 1, np.int64)
+    undo, marks = walk.undo_stack(room, events.shape[0])
     lp = np.zeros(64, np.float64)
     cells = np.empty(max_cells, np.int32)
     seg = np.empty(max_cells, np.float64)
@@ -79,20 +78,16 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
     top = np.int64(0)
     depth = 0
     for q in range(events.shape[0]):
-        e = events[q]
-        if e > 0:
-            v = e - 1
-            marks[depth] = top
-            depth += 1
-            top = walk.lay_node(toff, tcls, slots, rd, rh, rs, undo, top, v)
+        v = events[q] - 1
+        if v >= 0:
+            top, depth = walk.enter(toff, tcls, slots, rd, rh, rs, undo, marks, top, depth, v)
             for k in range(start[v], start[v + 1]):
                 j = items[k]
                 loglik_out[j] = score_particle(j, rd, rh, rs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
                                                slot_poses, beams, model, cells, seg, s_in, lp, best_out,
                                                inlier_out, share_out)
         else:
-            depth -= 1
-            top = walk.restore(rd, rh, rs, undo, top, marks[depth])
+            top, depth = walk.leave(rd, rh, rs, undo, marks, top, depth)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -310,17 +305,13 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, 
                                           walk.LAY_COST)
     front = walk.frontiers(parent, laid, tgt_node)
     start, items = walk.group_by_node(front, cap)
-    undo = np.empty((room + 1, 4), np.int32)
-    marks = np.empty(events.shape[0] + 1, np.int64)
+    undo, marks = walk.undo_stack(room, events.shape[0])
     top = np.int64(0)
     depth = 0
     for q in range(events.shape[0]):
-        e = events[q]
-        if e > 0:
-            v = e - 1
-            marks[depth] = top
-            depth += 1
-            top = walk.lay_node(tables[0], tables[1], pool[0], rd, rh, rs, undo, top, v)
+        v = events[q] - 1
+        if v >= 0:
+            top, depth = walk.enter(tables[0], tables[1], pool[0], rd, rh, rs, undo, marks, top, depth, v)
             for k in range(start[v], start[v + 1]):
                 m = items[k]
                 t = tgt_node[m]
@@ -330,8 +321,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, 
                                      gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs,
                                      cells_each, first, v)
         else:
-            depth -= 1
-            top = walk.restore(rd, rh, rs, undo, top, marks[depth])
+            top, depth = walk.leave(rd, rh, rs, undo, marks, top, depth)
     return pool
 
 

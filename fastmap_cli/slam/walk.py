@@ -144,6 +144,26 @@ def restore(rd, rh, rs, undo, top, mark):
 
 
 @njit(cache=True, nogil=True)
+def undo_stack(room, n_events):
+    """``(undo int32 (room + 1, 4), marks int64)``: saved cells and the stack top at each depth."""
+    return np.empty((room + 1, 4), np.int32), np.empty(n_events + 1, np.int64)
+
+
+@njit(cache=True, nogil=True)
+def enter(toff, tcls, slots, rd, rh, rs, undo, marks, top, depth, v):
+    """The walk enters node v: lay its entries. Returns the new ``(top, depth)``."""
+    marks[depth] = top
+    return lay_node(toff, tcls, slots, rd, rh, rs, undo, top, v), depth + 1
+
+
+@njit(cache=True, nogil=True)
+def leave(rd, rh, rs, undo, marks, top, depth):
+    """The walk leaves the current node: restore what it laid. Returns ``(top, depth)``."""
+    depth -= 1
+    return restore(rd, rh, rs, undo, top, marks[depth]), depth
+
+
+@njit(cache=True, nogil=True)
 def group_by_node(nodes, capacity):
     """CSR of the indices q of ``nodes`` grouped by node: ``(start (capacity + 1,), items)``."""
     start = np.zeros(capacity + 1, np.int64)
