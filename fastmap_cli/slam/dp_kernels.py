@@ -68,7 +68,8 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
     slots, fv = pool
     rd, rh, rs = root
     pd, ph = prior
-    events, room, laid = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
+    # lay cost 0: every node with particles below is laid (scoring reads the view alone)
+    events, room, _ = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
     undo, marks = walk.undo_stack(room, events.shape[0])
     lp = np.zeros(64, np.float64)
@@ -143,9 +144,7 @@ def write_dense(j, vd, vh, vs, fade_pow, now, slot_poses, beams, best, inlier, s
                              cells, seg, s_in, u_dd, u_dh)
             for i in range(n):
                 c = cells[i]
-                age = now - vs[c]
-                vd[c] = ob.accumulate(ob.faded(vd[c], age, fade_pow), u_dd[i])
-                vh[c] = ob.accumulate(ob.faded(vh[c], age, fade_pow), u_dh[i])
+                vd[c], vh[c] = ob.add_update(vd[c], vh[c], now - vs[c], u_dd[i], u_dh[i], fade_pow)
                 vs[c] = now
 
 
@@ -244,9 +243,7 @@ def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gst
                     gstate[1] += 1
                 else:
                     od, oh, ost = fv[s, 1], fv[s, 2], slots[s, 3]
-                age = now - ost
-                fv[s, 1] = ob.accumulate(ob.faded(od, age, fade_pow), u_dd[i])
-                fv[s, 2] = ob.accumulate(ob.faded(oh, age, fade_pow), u_dh[i])
+                fv[s, 1], fv[s, 2] = ob.add_update(od, oh, now - ost, u_dd[i], u_dh[i], fade_pow)
                 slots[s, 3] = now
                 i += 1
             n = -1

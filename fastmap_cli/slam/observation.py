@@ -194,6 +194,13 @@ def accumulate(old, delta):
 
 
 @njit(cache=True, inline="always")
+def add_update(od, oh, age, dd, dh, fade_pow):
+    """A cell's stored float32 ``(d, h)`` after ``age`` iterations of fading, plus the
+    increments ``dd`` (m) and ``dh`` (stops): the one write rule of both map implementations."""
+    return accumulate(faded(od, age, fade_pow), dd), accumulate(faded(oh, age, fade_pow), dh)
+
+
+@njit(cache=True, inline="always")
 def faded(value, age, fade_pow):
     """A stored float32 value after ``age`` iterations of fading (fade_pow[k] = f**k)."""
     if age <= 0:

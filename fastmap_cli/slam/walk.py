@@ -49,12 +49,12 @@ def subtree_counts(parent, nodes, capacity):
 def walk_events(T, tcnt, count, cells_each, lay_cost):
     """Depth-first enter/leave events over the nodes worth laying, and the undo room needed.
 
-    A node is laid when its subtree holds some of the particles (``count``) and laying its
+    A node is laid when its subtree holds some of the particles (``count``), laying its
     entries costs less than the probes those particles would spend on it
     (``count[v] * cells_each >= lay_cost * tcnt[v]``, ``cells_each`` being the cells one
-    particle reads; 0 lays every node with particles below), and its parent is laid; the laid nodes form a subtree around the root.
-    Returns ``(events int32 (E,), room, laid uint8 (capacity,))``: ``room`` is the most
-    entries laid at once (the undo stack's size).
+    particle reads; ``lay_cost`` 0 lays every node with particles below), and its parent is
+    laid: the laid nodes form a subtree around the root. Returns ``(events int32 (E,), room,
+    laid uint8 (capacity,))``: ``room`` is the most entries laid at once (the undo stack's size).
     """
     parent, first_child, next_sib, prev_sib, nchild, alive, free_stack, tstate = T
     n_live = tstate[1]
