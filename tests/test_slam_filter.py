@@ -8,9 +8,10 @@ import pytest
 from fastmap_cli.course import load_course
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam import inputs as I
 from fastmap_cli.slam import run as R
 from fastmap_cli.slam.dpmap import SharedMap
-from fastmap_cli.slam.filter import effective_sample_size, log_normalise, low_variance_resample
+from fastmap_cli.slam.filters.resampling import effective_sample_size, log_normalise, low_variance_resample
 from fastmap_cli.slam.metrics import interpolate_poses
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.prior import prior_arrays
@@ -46,10 +47,10 @@ def test_true_pose_scores_higher_than_displaced_ones(logs):
     nearly every iteration they beat most of the displaced poses.
     """
     params = SlamParams(prior="auto")
-    data = R.read_log(logs["ideal"])
+    data = I.read_log(logs["ideal"])
     course = load_course("assault")
-    its = R.build_iterations(data, params)
-    geo = R.make_geometry(course, course.start, None, params)
+    its = I.build_iterations(data, params)
+    geo = I.make_geometry(course, course.start, None, params)
     pd, ph = prior_arrays(course, geo, params.map)
     offsets = np.array([[0, 0, 0], [0.1, 0, 0], [-0.1, 0, 0], [0, 0.1, 0], [0, -0.1, 0],
                         [0, 0, 0.1], [0, 0, -0.1], [0.07, 0.07, 0.07]])

@@ -20,6 +20,8 @@ from fastmap_cli.slam import laser
 from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam import odometry as od
 from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
+from fastmap_cli.slam.filters.particle import ParticleFilter
+from fastmap_cli.slam.inputs import Iteration
 from fastmap_cli.slam.params import FilterParams, LaserParams, OdometryParams, SlamParams
 from fastmap_cli.slam.run import run_slam
 from tests.cli_runner import run_cli as run
@@ -100,9 +102,9 @@ def test_zero_noise_filter_follows_the_odometry(excerpt_log):
     lp = LaserParams(beam_step=6)
     geo = GridGeometry.covering(-12.0, -4.0, 8.0, 14.0, 0.1)
     m = SharedMap(3, geo, ob.model_vector(0.3, 1 / 3))
-    pf = od.OdometryFilter(m, log.odometry[0], np.random.default_rng(0), ZERO_NOISE, FilterParams())
+    pf = ParticleFilter(m, log.odometry[0], np.random.default_rng(0), od.OdometryMotion(ZERO_NOISE), FilterParams())
     for k, d in enumerate(od.odometry_deltas(log.odometry)):
-        pf.step(d, laser.scan_rows(log.ranges[k], log.angles, log.mount, log.max_range, lp))
+        pf.step(Iteration(0.0, 0.0, d, np.zeros(1), laser.scan_rows(log.ranges[k], log.angles, log.mount, log.max_range, lp)))
     lin = pf.lineage(pf.best_index())
     assert np.allclose(lin[:, :2], log.odometry[:, :2], atol=1e-5)
 

@@ -53,7 +53,8 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
     from fastmap_cli.sweep.job import slam_params
 
     params = slam_params({**single_params(grid), "seed": seed})
-    metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line())
+    metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line(),
+                       warn=lambda line: click.echo(f"\nslam: {line}", err=True))
     _summary(metrics, output)
 
 

@@ -96,15 +96,17 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
     from fastmap_cli.slam import observation as ob
     from fastmap_cli.slam import run as R
     from fastmap_cli.slam.dpmap import SharedMap
-    from fastmap_cli.slam.filter import ParticleFilter
+    from fastmap_cli.slam import inputs as I
+    from fastmap_cli.slam.filters.particle import ParticleFilter
+    from fastmap_cli.slam.motion import OmniMotion
     from fastmap_cli.slam.params import SlamParams
     from fastmap_cli.slam.reference import NaiveMap
 
     jit_s = R.warm_up()
     params = SlamParams(particles=particles, resolution=resolution, prior="none", seed=seed)
     params.model.readings = "latest" if readings == "full" else readings
-    data = R.read_log(log)
-    its = R.build_iterations(data, params)
+    data = I.read_log(log)
+    its = I.build_iterations(data, params)
     its = its[:iterations] if iterations > 0 else its
     if readings == "full":
         its = every_sensor(its, data.description, params)
@@ -120,17 +122,18 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
     if impl == "naive":
         # warm the reference's own kernels too
         w = NaiveMap(2, GridGeometry(0, 0, 0.1, 8, 8), model)
-        f = ParticleFilter(w, (0.4, 0.4, 0.0), np.random.default_rng(0), params.motion, params.filter, 0.17)
+        f = ParticleFilter(w, (0.4, 0.4, 0.0), np.random.default_rng(0), OmniMotion(params.motion, 0.17), params.filter)
         t = time.perf_counter()
-        f.step(np.array([0.05, 0, 0]), 0.3, np.zeros(1), _tiny_beam(its))
+        f.step(I.Iteration(0.0, 0.3, np.array([0.05, 0, 0]), np.zeros(1), _tiny_beam(its)))
         jit_s += time.perf_counter() - t
     dpmap = cls(particles, geo, model)
     R.settle_memory()
-    pf = ParticleFilter(dpmap, start, np.random.default_rng(seed), params.motion, params.filter,
-                        float(data.description["wheels"]["base_radius"]), keep_history=False)
+    pf = ParticleFilter(dpmap, start, np.random.default_rng(seed),
+                        OmniMotion(params.motion, float(data.description["wheels"]["base_radius"])), params.filter,
+                        keep_history=False)
     seconds = []
     for it in its:
-        st = pf.step(it.velocity, it.t1 - it.t0, it.taus, it.beams)
+        st = pf.step(it)
         seconds.append(st.seconds)
     cells = _cells_traced(its, params, geo, start) * particles
     sec = np.asarray(seconds)

@@ -158,27 +158,30 @@ def write_buffers(max_cells: int):
 def plan_commit(T, node, idx, mark):
     """Decide where each surviving particle writes its readings.
 
-    ``idx`` (sorted) are the old particles chosen by resampling (or ``arange(N)``). A node
-    whose particles leave exactly one distinct survivor is written in place (it would be
-    merged with its only child anyway); otherwise each distinct survivor gets a new child
-    node. Returns ``(new_node, tgt_node, tgt_src)``: the node of every new particle and,
-    per distinct survivor, the node to write into and the old particle it comes from.
-    ``mark`` is a zeroed int32 scratch array over node ids (left zeroed).
+    ``node`` (M,) is the node of every scored pose: the N particles, or the M candidates
+    drawn from them (each under its parent particle's node). ``idx`` (N, sorted) are the
+    poses chosen by resampling (or ``arange(N)``). A node whose poses leave exactly one
+    distinct survivor is written in place (it would be merged with its only child anyway);
+    otherwise each distinct survivor gets a new child node. Returns ``(new_node, tgt_node,
+    tgt_src)``: the node of every new particle and, per distinct survivor, the node to
+    write into and the scored pose it comes from. ``mark`` is a zeroed int32 scratch array
+    over node ids (left zeroed).
     """
-    n = node.shape[0]
-    chosen = np.zeros(n, np.int32)
+    m_poses = node.shape[0]
+    n = idx.shape[0]
+    chosen = np.zeros(m_poses, np.int32)
     for j in range(n):
         chosen[idx[j]] += 1
     m = 0
-    for i in range(n):
+    for i in range(m_poses):
         if chosen[i] > 0:
             mark[node[i]] += 1
             m += 1
     tgt_node = np.empty(m, np.int32)
     tgt_src = np.empty(m, np.int32)
-    target = np.full(n, -1, np.int32)
+    target = np.full(m_poses, -1, np.int32)
     k = 0
-    for i in range(n):
+    for i in range(m_poses):
         if chosen[i] > 0:
             leaf = node[i]
             if mark[leaf] == 1:
@@ -191,7 +194,7 @@ def plan_commit(T, node, idx, mark):
             tgt_node[k] = t
             tgt_src[k] = i
             k += 1
-    for i in range(n):
+    for i in range(m_poses):
         mark[node[i]] = 0
     new_node = np.empty(n, np.int32)
     for j in range(n):

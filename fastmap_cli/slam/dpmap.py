@@ -3,10 +3,13 @@
 ``SharedMap`` and ``reference.NaiveMap`` offer the same interface, so the filter, the tests
 and the benchmark can use either:
 
-- ``evaluate(slot_poses, beams) -> (loglik (N,), best (N, B) int8, inlier (N, B) float32)``:
-  log likelihoods, the best line of each sonar fan, each reading's inlier weight
-- ``commit(idx, slot_poses, beams, best, inlier)``: resampled (sorted) particle indices;
-  writes the survivors' readings and prunes
+- ``evaluate(slot_poses, beams, parents=None) -> (loglik (M,), best (M, B) int8, inlier (M, B)
+  float32)``: log likelihoods, the best line of each sonar fan, each reading's inlier weight
+  of M scored poses; pose m is scored in the map of particle ``parents[m]`` (default: M = N,
+  pose j in particle j's map; candidate over-sampling scores several poses per particle)
+- ``commit(idx, slot_poses, beams, best, inlier, parents=None)``: the resampled (sorted)
+  indices of the scored poses that become the N new particles; writes their readings and
+  prunes
 - ``cell_values(j) -> (d, h)``: particle j's dense map, float64 (ny * nx,), prior included
 - ``observed(j) -> (obs_d, obs_h, stamp)``: the stored (unfaded) observation values
 """
@@ -91,29 +94,34 @@ class SharedMap:
         self._held = np.zeros(cap, np.uint8)
 
     # ---- the filter step -------------------------------------------------------------
-    def evaluate(self, slot_poses: np.ndarray, beams: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _nodes_of(self, parents) -> np.ndarray:
+        return self.node if parents is None else np.ascontiguousarray(self.node[parents], np.int32)
+
+    def evaluate(self, slot_poses: np.ndarray, beams: np.ndarray,
+                 parents: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         geo = self.geo
-        loglik = np.zeros(self.n, np.float64)
-        best = np.zeros((self.n, len(beams)), np.int8)
-        inlier = np.ones((self.n, len(beams)), np.float32)
+        m = len(slot_poses)
+        loglik = np.zeros(m, np.float64)
+        best = np.zeros((m, len(beams)), np.int8)
+        inlier = np.ones((m, len(beams)), np.float32)
         # the fan lines' stop shares stay here for the commit that follows
-        self._share = dk.share_array(self.model, self.n, beams)
+        self._share = dk.share_array(self.model, m, beams)
         if len(beams):
             dk.evaluate(self.tree, self.tables, self.pool, self.root, self.prior, self.fade_pow,
                         np.int32(self.now + 1), geo.x0, geo.y0, geo.resolution, geo.nx, geo.ny,
-                        self.node, np.ascontiguousarray(slot_poses, np.float64),
+                        self._nodes_of(parents), np.ascontiguousarray(slot_poses, np.float64),
                         np.ascontiguousarray(beams, np.float64), self.model,
                         dk.max_trace_cells(beams, self.model, geo.resolution), loglik, best, inlier, self._share)
         return loglik, best, inlier
 
     def commit(self, idx: np.ndarray, slot_poses: np.ndarray, beams: np.ndarray, best: np.ndarray,
-               inlier: np.ndarray) -> None:
-        """Keep particles ``idx`` (sorted old indices, repeats allowed) with their readings."""
+               inlier: np.ndarray, parents: np.ndarray | None = None) -> None:
+        """Keep scored poses ``idx`` (sorted, repeats allowed) with their readings."""
         self.now += 1
         geo = self.geo
         idx = np.ascontiguousarray(idx, np.int64)
         old = self.node.copy()
-        new_node, tgt_node, tgt_src = dk.plan_commit(self.tree, self.node, idx, self._mark)
+        new_node, tgt_node, tgt_src = dk.plan_commit(self.tree, self._nodes_of(parents), idx, self._mark)
         if len(beams):
             self.pool = dk.insert(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
                                   self.fade_pow, np.int32(self.now), geo.x0, geo.y0, geo.resolution,

@@ -24,6 +24,24 @@ def body_velocity(pots, description: dict) -> np.ndarray:
     return pots_to_body_velocity(pots, description)
 
 
+class OmniMotion:
+    """The omni-wheel robot's motion model for ``filter.ParticleFilter``.
+
+    An iteration's ``motion`` is the commanded body velocity (3,); it is driven for
+    ``t1 - t0`` s; the reading poses are at the time fractions ``taus``.
+    """
+
+    def __init__(self, params: MotionParams, base_radius: float):
+        self.params = params
+        self.base_radius = float(base_radius)
+
+    def sample(self, poses: np.ndarray, it, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """(end poses (M, 3), slot poses (M, S, 3)) for M start poses (M, 3)."""
+        dt = it.t1 - it.t0
+        vel = sample_velocities(it.motion, len(poses), dt, rng, self.params, self.base_radius)
+        return move(poses, vel, dt, it.taus)
+
+
 def sample_velocities(v, n: int, dt: float, rng: np.random.Generator, p: MotionParams, base_radius: float) -> np.ndarray:
     """(n, 3) executed body velocities for command ``v`` (one error per particle per tick)."""
     vx, vy, om = (float(a) for a in v)

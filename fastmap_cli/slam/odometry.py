@@ -7,17 +7,14 @@ standard deviations proportional to the motion (``params.OdometryParams``), and 
 to its own pose. Vectorised numpy over particles (no loop); zero noise reproduces the
 odometry exactly (up to rounding).
 
-``OdometryFilter`` is the particle filter of laser logs: the same weighing, resampling and
-map writing as ``filter.ParticleFilter``, but moved by odometry deltas instead of velocities.
+``OdometryMotion`` moves the particles of laser logs (``filters.particle.ParticleFilter``
+with odometry deltas instead of velocities).
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
-from fastmap_cli.slam.filter import ParticleFilter, StepStats
 from fastmap_cli.slam.params import OdometryParams
 
 
@@ -80,16 +77,50 @@ def sample_motion(poses: np.ndarray, delta, rng: np.random.Generator, p: Odometr
     return apply_delta(poses, delta[0] + s1 * z[:, 0], delta[1] + st * z[:, 1], delta[2] + s2 * z[:, 2])
 
 
-class OdometryFilter(ParticleFilter):
-    """ParticleFilter moved by odometry deltas; ``step(delta, beams)`` (one pose slot per step)."""
+def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryParams) -> np.ndarray:
+    """(N, 3) poses moved by DP-SLAM's C/D/T model (Eliazar & Parr, ``low.c``) for a delta.
 
-    def __init__(self, dpmap, start_pose, rng: np.random.Generator, odometry_params: OdometryParams,
-                 filter_params, keep_history: bool = True):
-        super().__init__(dpmap, start_pose, rng, None, filter_params, 1.0, keep_history)
-        self.op = odometry_params
+    The odometry's distance ``d`` (m, signed along the heading) and turn ``t`` (rad) give the
+    expected motion along the average heading ``D = cdt_d_per_d d + cdt_d_per_t t``, across it
+    ``C = cdt_c_per_d d + cdt_c_per_t t`` and the turn ``T = cdt_t_per_d d + cdt_t_per_t t``:
+    systematic drift terms (a robot whose odometry over-reports turns has ``cdt_t_per_t < 1``).
+    Each is drawn with standard deviation ``|d| s_d + |t| s_t`` (floored); the position moves
+    along the mean of the old and new heading. Draws exactly 3 N standard normals.
+    """
+    poses = np.asarray(poses, np.float64)
+    n = len(poses)
+    rot1, trans, rot2 = (float(v) for v in delta)
+    d = trans * (1.0 if abs(rot1) <= np.pi / 2 else -1.0)
+    t = float(wrap(rot1 + rot2))
+    ad, at = abs(d), abs(t)
+    z = rng.standard_normal((n, 3))
+    c = p.cdt_c_per_d * d + p.cdt_c_per_t * t + max(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, p.min_translation_sigma) * z[:, 0]
+    dd = p.cdt_d_per_d * d + p.cdt_d_per_t * t + max(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, p.min_translation_sigma) * z[:, 1]
+    tt = p.cdt_t_per_d * d + p.cdt_t_per_t * t + max(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, p.min_rotation_sigma) * z[:, 2]
+    h0 = poses[:, 2]
+    h1 = h0 + tt
+    mid = 0.5 * (h0 + h1)
+    out = np.empty_like(poses)
+    out[:, 0] = poses[:, 0] + dd * np.cos(mid) - c * np.sin(mid)
+    out[:, 1] = poses[:, 1] + dd * np.sin(mid) + c * np.cos(mid)
+    out[:, 2] = wrap(h1)
+    return out
 
-    def step(self, delta, beams: np.ndarray) -> StepStats:  # type: ignore[override]
-        """One iteration: move by the delta, weigh the scan, maybe resample, write, prune."""
-        t0 = time.perf_counter()
-        new_poses = sample_motion(self.poses, delta, self.rng, self.op)
-        return self.weigh_and_commit(new_poses, new_poses[:, None, :], beams, t0)
+
+class OdometryMotion:
+    """Motion from odometry deltas for ``filter.ParticleFilter`` (laser logs).
+
+    An iteration's ``motion`` is the odometry delta (rot1, trans, rot2); readings are taken
+    at the end pose (one slot). ``params.model`` picks the rot-trans-rot model ("rtr") or
+    DP-SLAM's C/D/T model with drift terms ("cdt").
+    """
+
+    def __init__(self, params: OdometryParams):
+        self.params = params
+
+    def sample(self, poses: np.ndarray, it, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        if self.params.model == "cdt":
+            new = sample_cdt(poses, it.motion, rng, self.params)
+        else:
+            new = sample_motion(poses, it.motion, rng, self.params)
+        return new, new[:, None, :]

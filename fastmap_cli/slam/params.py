@@ -18,10 +18,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass, field
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.overrides import apply_overrides
+
+SIGNED = re.compile(r"odometry\.cdt_[cdt]_per_[dt]$")   # drift terms may be negative
 
 
 @dataclass
@@ -111,8 +114,17 @@ class MapParams:
 
 @dataclass
 class FilterParams:
+    """Resampling (``filters.particle``): the flat filter, or DP-SLAM's candidate over-sampling.
+
+    ``candidates`` K: poses scored per particle each iteration (K N in all, each in its
+    parent's map); ``resample``: "ess" (systematic, when ESS < ``resample_ess`` N, every
+    iteration when K > 1) or "distinct" (DP-SLAM: draw until N distinct candidates).
+    """
+
     resample_ess: float = 0.5         # resample when ESS < resample_ess * N
     likelihood_power: float = 1.0     # weights use loglik * power: < 1 tempers correlated, peaky readings
+    candidates: int = 1
+    resample: str = "ess"
 
 
 @dataclass
@@ -161,6 +173,21 @@ class OdometryParams:
     trans_per_rot: float = 0.01       # m per rad
     min_translation_sigma: float = 0.005
     min_rotation_sigma: float = 0.01
+    model: str = "rtr"                # rtr: rot-trans-rot above; cdt: DP-SLAM's C/D/T model below
+    # C/D/T (``odometry.sample_cdt``): the original DP-SLAM's constants for its ATRV Jr, the robot
+    # of loop5 (low.c, converted from its 35 cells/m to metres): D along, C across the heading, T turn
+    cdt_d_per_d: float = 0.9577
+    cdt_d_per_t: float = -0.1731 / 35.0
+    cdt_c_per_d: float = -0.0107
+    cdt_c_per_t: float = 0.0061 / 35.0
+    cdt_t_per_d: float = -0.0003 * 35.0
+    cdt_t_per_t: float = 0.9437
+    cdt_d_sigma_d: float = 0.1560
+    cdt_d_sigma_t: float = 1.9924 / 35.0
+    cdt_c_sigma_d: float = 0.0630
+    cdt_c_sigma_t: float = 2.2992 / 35.0
+    cdt_t_sigma_d: float = 0.0008 * 35.0
+    cdt_t_sigma_t: float = 0.1405
 
 
 @dataclass
@@ -221,8 +248,14 @@ class SlamParams:
                     continue
                 if not math.isfinite(v):
                     raise UserError("--set", f"{key}: must be finite (got {v})")
-                if v < 0:
+                if v < 0 and not SIGNED.match(key):
                     raise UserError("--set", f"{key}: must be >= 0 (got {v})")
+        if not isinstance(self.filter.candidates, int) or not 1 <= self.filter.candidates <= 1000:
+            raise UserError("--set", f"filter.candidates: must be an integer in 1..1000 (got {self.filter.candidates})")
+        if self.filter.resample not in ("ess", "distinct"):
+            raise UserError("--set", f"filter.resample: must be 'ess' or 'distinct' (got {self.filter.resample!r})")
+        if self.odometry.model not in ("rtr", "cdt"):
+            raise UserError("--set", f"odometry.model: must be 'rtr' or 'cdt' (got {self.odometry.model!r})")
         if self.model.readings not in ("latest", "all"):
             raise UserError("--set", f"model.readings: must be 'latest' or 'all' (got {self.model.readings!r})")
         checks = {

@@ -17,25 +17,28 @@ from fastmap_cli.slam.scoring import score_particle
 
 
 @njit(cache=True, nogil=True)
-def naive_evaluate(od, oh, os_, prior, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, model,
+def naive_evaluate(od, oh, os_, grid_of, prior, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, model,
                    max_cells, loglik_out, best_out, inlier_out, share_out):
-    """Score every particle against its own grid (rows of ``od, oh, os_``)."""
+    """Score every pose j against the grid ``grid_of[j]`` (rows of ``od, oh, os_``)."""
     lp = np.zeros(64, np.float64)
     cells = np.empty(max_cells, np.int32)
     seg = np.empty(max_cells, np.float64)
     s_in = np.empty(max_cells, np.float64)
     pd, ph = prior
-    for j in range(od.shape[0]):
-        loglik_out[j] = score_particle(j, od[j], oh[j], os_[j], pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
+    for j in range(grid_of.shape[0]):
+        g = grid_of[j]
+        loglik_out[j] = score_particle(j, od[g], oh[g], os_[g], pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
                                        slot_poses, beams, model, cells, seg, s_in, lp, best_out, inlier_out,
                                        share_out)
 
 
 @njit(cache=True, nogil=True)
-def naive_insert(od, oh, os_, rows, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs):
+def naive_insert(od, oh, os_, rows, src, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share,
+                 bufs):
+    """Write the readings of scored pose ``src[q]`` into grid ``rows[q]``."""
     for q in range(rows.shape[0]):
-        j = rows[q]
-        write_dense(j, od[j], oh[j], os_[j], fade_pow, now, slot_poses, beams, best, inlier, share,
+        g = rows[q]
+        write_dense(src[q], od[g], oh[g], os_[g], fade_pow, now, slot_poses, beams, best, inlier, share,
                     gx0, gy0, res, nx, ny, bufs)
 
 
@@ -58,27 +61,36 @@ class NaiveMap:
         self.now = 0
         self._share = np.zeros((1, 1, 1), np.float32)
 
-    def evaluate(self, slot_poses, beams):
+    def evaluate(self, slot_poses, beams, parents=None):
         geo = self.geo
-        loglik = np.zeros(self.n, np.float64)
-        best = np.zeros((self.n, len(beams)), np.int8)
-        inlier = np.ones((self.n, len(beams)), np.float32)
-        self._share = share_array(self.model, self.n, beams)
+        m = len(slot_poses)
+        grid_of = np.arange(self.n, dtype=np.int64) if parents is None else np.asarray(parents, np.int64)
+        loglik = np.zeros(m, np.float64)
+        best = np.zeros((m, len(beams)), np.int8)
+        inlier = np.ones((m, len(beams)), np.float32)
+        self._share = share_array(self.model, m, beams)
         if len(beams):
-            naive_evaluate(self.od, self.oh, self.os, self.prior, self.fade_pow, np.int32(self.now + 1),
+            naive_evaluate(self.od, self.oh, self.os, grid_of, self.prior, self.fade_pow, np.int32(self.now + 1),
                            geo.x0, geo.y0, geo.resolution, geo.nx, geo.ny,
                            np.ascontiguousarray(slot_poses, np.float64), np.ascontiguousarray(beams, np.float64),
                            self.model, max_trace_cells(beams, self.model, geo.resolution), loglik, best, inlier,
                            self._share)
         return loglik, best, inlier
 
-    def commit(self, idx, slot_poses, beams, best, inlier) -> None:
+    def commit(self, idx, slot_poses, beams, best, inlier, parents=None) -> None:
         self.now += 1
         geo = self.geo
         idx = np.asarray(idx, np.int64)
-        rows = np.unique(idx).astype(np.int64)
+        if parents is None:
+            rows = src = np.unique(idx).astype(np.int64)
+        else:
+            # every new particle starts from a copy of its parent's grid, then writes its pose's readings
+            g = np.asarray(parents, np.int64)[idx]
+            self.od, self.oh, self.os = self.od[g], self.oh[g], self.os[g]
+            rows, src = np.arange(len(idx), dtype=np.int64), idx
+            idx = rows
         if len(beams):
-            naive_insert(self.od, self.oh, self.os, rows, self.fade_pow, np.int32(self.now), geo.x0, geo.y0,
+            naive_insert(self.od, self.oh, self.os, rows, src, self.fade_pow, np.int32(self.now), geo.x0, geo.y0,
                          geo.resolution, geo.nx, geo.ny, np.ascontiguousarray(slot_poses, np.float64),
                          np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                          np.ascontiguousarray(inlier, np.float32), self._share,

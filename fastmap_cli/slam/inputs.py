@@ -1,0 +1,307 @@
+"""A SLAM job's inputs: a raw log turned into iterations, a grid, a prior and a motion model.
+
+``load_job(log_path, params) -> Job`` reads either kind of log:
+
+- a robot or simulator log (``/motor/pots``, ``/ir/adc``, ``/us/ticks``): an iteration is
+  one motion tick; the pot codes at t_k drive the robot until t_{k+1}; the IR and sonar
+  readings taken in (t_k, t_{k+1}] are scored at the poses the particles had when each was
+  taken (omni-wheel motion, ``motion.OmniMotion``);
+- a laser log (robot description motion model "differential", ``fastmap import dpslam``):
+  an iteration is one odometry + scan pair, moved by the odometry delta
+  (``odometry.OdometryMotion``).
+
+Every iteration carries its own motion (``Iteration.motion``), so one filter step serves both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fastmap_cli.course import load_course, parse_course
+from fastmap_cli.errors import UserError
+from fastmap_cli.kinematics import integrate_pose
+from fastmap_cli.log import LogReader
+from fastmap_cli.slam import laser
+from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam import sensor_models as sm
+from fastmap_cli.slam.dpmap import GridGeometry
+from fastmap_cli.slam.motion import OmniMotion, body_velocity
+from fastmap_cli.slam.odometry import OdometryMotion, odometry_deltas
+from fastmap_cli.slam.params import FilterParams, SlamParams
+from fastmap_cli.slam.prior import prior_arrays
+
+NEEDED = "/motor/pots"
+RANGE_TOPICS = ("/ir/adc", "/us/ticks")
+
+
+@dataclass
+class Iteration:
+    t0: float
+    t1: float
+    motion: np.ndarray        # (3,) omni: commanded body velocity (m/s, m/s, rad/s); laser: odometry delta
+    taus: np.ndarray          # (S,) time fractions of the pose slots
+    beams: np.ndarray         # (B, BEAM_FIELDS)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.motion
+
+
+@dataclass
+class LogData:
+    path: Path
+    description: dict
+    metadata: dict
+    course: object | None                 # the attached course (truth), if any
+    pots_t: np.ndarray
+    pots: np.ndarray                      # (K, 3)
+    ir_t: np.ndarray
+    ir_adc: np.ndarray                    # (M, n_ir)
+    us_t: np.ndarray
+    us_ticks: np.ndarray                  # (M, n_us)
+    us_sample_t: np.ndarray               # (M, n_us)
+    truth_t: np.ndarray | None
+    truth: np.ndarray | None              # (T, 3)
+
+
+@dataclass
+class Job:
+    """Everything a SLAM job needs, from either kind of log."""
+
+    kind: str                             # "omni" (robot / simulator log) or "laser"
+    data: object                          # LogData or laser.LaserLog
+    iterations: list[Iteration]
+    times: np.ndarray                     # (K,) s, end of each iteration
+    start: np.ndarray                     # (3,) start pose
+    reference: np.ndarray                 # (K, 3) dead reckoning (omni) or raw odometry (laser)
+    geometry: GridGeometry
+    model: np.ndarray                     # observation model vector
+    prior: tuple | None                   # (d, h) prior evidence arrays, or None
+    motion: object                        # OmniMotion or OdometryMotion
+    filter_params: FilterParams
+    prior_course: object | None = None
+    truth_course: object | None = None
+    meta: dict = dataclasses.field(default_factory=dict)   # result.mcap metadata
+
+
+def load_job(log_path, params: SlamParams) -> Job:
+    """Read a log and prepare its iterations, grid, prior and motion model (UserError if unusable)."""
+    reader = LogReader(log_path)
+    if laser.is_laser_description(reader.metadata.get("robot")):
+        return _laser_job(laser.read_laser_log(log_path, reader), params)
+    return _omni_job(read_log(log_path, reader), params)
+
+
+def _meta(description: dict, metadata: dict, params: SlamParams) -> dict:
+    meta = {"robot": description, "slam": params.to_dict()}
+    if "source" in metadata:
+        meta["source"] = metadata["source"]
+    return meta
+
+
+def _omni_job(data: LogData, params: SlamParams) -> Job:
+    prior_course = resolve_prior(params.prior, data)
+    frame_course = prior_course or data.course
+    if frame_course is not None:
+        start = np.asarray(frame_course.start, np.float64)
+    elif data.truth is not None:
+        start = data.truth[0].copy()
+    else:
+        start = np.zeros(3)
+    iterations = build_iterations(data, params)
+    if not iterations:
+        raise UserError(data.path, "log has no motion ticks to iterate over")
+    dr = dead_reckoning(start, iterations)
+    geo = make_geometry(frame_course, start, np.vstack([start[None, :2], dr[:, :2]]), params)
+    prior = prior_arrays(prior_course, geo, params.map) if prior_course is not None else None
+    model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
+                            params.model.robust_update, params.sonar.share_stops)
+    return Job(kind="omni", data=data, iterations=iterations, times=np.array([it.t1 for it in iterations]),
+               start=start, reference=dr, geometry=geo, model=model, prior=prior,
+               motion=OmniMotion(params.motion, float(data.description["wheels"]["base_radius"])),
+               filter_params=params.filter, prior_course=prior_course, truth_course=data.course,
+               meta=_meta(data.description, data.metadata, params))
+
+
+def _laser_job(log, params: SlamParams) -> Job:
+    if params.prior not in (None, "", "none", "auto"):
+        raise UserError("--prior", "laser logs have no course frame: a prior map cannot be used")
+    if not params.laser.likelihood_power > 0:
+        raise UserError("--set", f"laser.likelihood_power: must be > 0 (got {params.laser.likelihood_power})")
+    max_range = laser.no_return_threshold(log.max_range, params.laser)
+    odom = log.odometry
+    used = laser.used_beams(log.ranges, max_range, params.laser)
+    deltas = odometry_deltas(odom)
+    one_slot = np.zeros(1)
+    iterations = [Iteration(float(log.t[k]), float(log.t[k]), deltas[k], one_slot,
+                            laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, params.laser))
+                  for k in range(len(odom))]
+    reach = float(np.max(log.ranges[used], initial=0.0)) + params.map.margin
+    model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
+                            params.model.robust_update)
+    return Job(kind="laser", data=log, iterations=iterations, times=np.asarray(log.t, np.float64),
+               start=odom[0].copy(), reference=odom, geometry=laser_geometry(odom[:, :2], reach, params.resolution),
+               model=model, prior=None, motion=OdometryMotion(params.odometry),
+               filter_params=dataclasses.replace(params.filter, likelihood_power=params.laser.likelihood_power),
+               meta=_meta(log.description, log.metadata, params))
+
+
+# ----------------------------------------------------------------------------- robot / simulator logs
+
+
+def read_log(path, reader: LogReader | None = None) -> LogData:
+    """Read what the SLAM needs from a raw log; UserError if it is not usable."""
+    path = Path(path)
+    reader = reader if reader is not None else LogReader(path)
+    if len(reader) == 0:
+        raise UserError(path, "log holds no messages")
+    counts = reader.counts()
+    if counts.get(NEEDED, 0) == 0:
+        have = ", ".join(sorted(t for t, n in counts.items() if n)) or "none"
+        raise UserError(path, f"log has no {NEEDED} messages (the motion); topics: {have}")
+    if not any(counts.get(t, 0) for t in RANGE_TOPICS):
+        raise UserError(path, "log has neither /ir/adc nor /us/ticks messages (no range readings)")
+    desc = reader.metadata.get("robot")
+    if not isinstance(desc, dict) or "sensors" not in desc or "wheels" not in desc:
+        raise UserError(path, "log has no usable 'robot' metadata record (robot description)")
+    course = None
+    raw = reader.attachments.get("course.yaml")
+    if raw:
+        course = parse_course(raw, source=f"{path}:course.yaml")
+    n_ir = len(sm.mounts(desc, "ir"))
+    n_us = len(sm.mounts(desc, "sonar"))
+
+    def rows(topic, fn):
+        out_t, out = [], []
+        for t_ns, msg in reader.read_topic(topic):
+            try:
+                out_t.append(float(msg["t"]))
+                out.append(fn(msg))
+            except (KeyError, TypeError, ValueError) as exc:
+                raise UserError(path, f"bad {topic} message at {t_ns} ns: {exc}") from None
+        return np.asarray(out_t, np.float64), out
+
+    pots_t, pots = rows("/motor/pots", lambda m: [int(v) for v in m["pots"]][:3])
+    ir_t, ir = rows("/ir/adc", lambda m: [float(v) for v in m["adc"]])
+    us_t, us = rows("/us/ticks", lambda m: ([float(v) for v in m["ticks"]], [float(v) for v in m["sample_t"]]))
+    for name, arr, n in (("/ir/adc", ir, n_ir), ("/us/ticks", [u[0] for u in us], n_us)):
+        if arr and any(len(a) != n for a in arr):
+            raise UserError(path, f"{name} messages do not have {n} values (one per sensor in the robot description)")
+    truth_t = truth = None
+    if counts.get("/truth/pose", 0):
+        truth_t, tr = rows("/truth/pose", lambda m: [float(m["x"]), float(m["y"]), float(m["theta"])])
+        truth = np.asarray(tr, np.float64).reshape(-1, 3)
+    return LogData(
+        path=path, description=desc, metadata=dict(reader.metadata), course=course,
+        pots_t=pots_t, pots=np.asarray(pots, np.float64).reshape(-1, 3),
+        ir_t=ir_t, ir_adc=np.asarray(ir, np.float64).reshape(len(ir), n_ir),
+        us_t=us_t, us_ticks=np.asarray([u[0] for u in us], np.float64).reshape(len(us), n_us),
+        us_sample_t=np.asarray([u[1] for u in us], np.float64).reshape(len(us), n_us),
+        truth_t=truth_t, truth=truth,
+    )
+
+
+def _readings(data: LogData, params: SlamParams):
+    """All usable readings: (t, kind 0 = IR / 1 = sonar, sensor index, range m), by time."""
+    ts, kinds, sens, rng = [], [], [], []
+    if params.ir.use and len(data.ir_t):
+        a, b = sm.ir_calibration(data.description, params.ir)
+        r = sm.ir_ranges(data.ir_adc, a, b, params.ir)
+        ii, ss = np.nonzero(np.isfinite(r))
+        ts.append(data.ir_t[ii]); kinds.append(np.zeros(len(ii), np.int64)); sens.append(ss); rng.append(r[ii, ss])
+    if params.sonar.use and len(data.us_t):
+        tick_s, c = sm.sonar_calibration(data.description)
+        r = sm.sonar_ranges(data.us_ticks, tick_s, c, params.sonar)
+        # a sonar's reading repeats in every message until it fires again: keep new samples
+        st = data.us_sample_t
+        new = np.ones(st.shape, bool)
+        new[1:] = st[1:] != st[:-1]
+        ii, ss = np.nonzero(np.isfinite(r) & new)
+        ts.append(st[ii, ss]); kinds.append(np.ones(len(ii), np.int64)); sens.append(ss); rng.append(r[ii, ss])
+    if not ts:
+        return (np.zeros(0),) * 4
+    t = np.concatenate(ts)
+    order = np.argsort(t, kind="stable")
+    return t[order], np.concatenate(kinds)[order], np.concatenate(sens)[order], np.concatenate(rng)[order]
+
+
+def build_iterations(data: LogData, params: SlamParams) -> list[Iteration]:
+    """One Iteration per motion tick, with the readings of its interval."""
+    desc = data.description
+    tick = float(desc.get("timing", {}).get("motion_tick", 0.3))
+    order = np.argsort(data.pots_t, kind="stable")
+    pt, pots = data.pots_t[order], data.pots[order]
+    t, kind, sensor, ranges = _readings(data, params)
+    ir_m, us_m = sm.mounts(desc, "ir"), sm.mounts(desc, "sonar")
+    out = []
+    n_ir, n_us = len(ir_m), len(us_m)
+    for k in range(len(pt)):
+        t0 = pt[k]
+        t1 = pt[k + 1] if k + 1 < len(pt) else t0 + tick
+        lo = 0 if k == 0 else np.searchsorted(t, t0, side="right")
+        hi = np.searchsorted(t, t1, side="right")
+        sel = np.arange(lo, hi)
+        if params.model.readings == "latest" and len(sel):
+            key = kind[sel] * (n_ir + n_us + 1) + sensor[sel]
+            # last occurrence of each sensor
+            _, last = np.unique(key[::-1], return_index=True)
+            sel = np.sort(sel[len(sel) - 1 - last])
+        dt = max(t1 - t0, 0.0)
+        tau = np.clip((t[sel] - t0) / dt, 0.0, 1.0) if dt > 0 else np.zeros(len(sel))
+        taus, slot = np.unique(np.round(tau, 6), return_inverse=True)
+        is_ir = kind[sel] == 0
+        beams = np.zeros((len(sel), ob.BEAM_FIELDS))
+        if is_ir.any():
+            beams[is_ir] = sm.ir_rows(sensor[sel][is_ir], ranges[sel][is_ir], slot[is_ir], ir_m, params.ir)
+        if (~is_ir).any():
+            beams[~is_ir] = sm.sonar_rows(sensor[sel][~is_ir], ranges[sel][~is_ir], slot[~is_ir], us_m, params.sonar)
+        out.append(Iteration(float(t0), float(t1), body_velocity(pots[k], desc), taus.astype(np.float64), beams))
+    return out
+
+
+def resolve_prior(spec: str, data: LogData):
+    """The course whose prior objects are the global map, or None."""
+    if spec in (None, "", "none"):
+        return None
+    if spec == "auto":
+        return data.course
+    return load_course(spec)
+
+
+def make_geometry(course, start, path_xy: np.ndarray, params: SlamParams) -> GridGeometry:
+    res = params.resolution
+    if course is not None:
+        x0, y0, x1, y1 = course.world
+        k = math.ceil(params.map.margin / res)
+        return GridGeometry.covering(x0 - k * res, y0 - k * res, x1 + k * res, y1 + k * res, res)
+    half = params.map.size / 2.0
+    xs = np.concatenate([[start[0] - half, start[0] + half], path_xy[:, 0] - params.map.margin, path_xy[:, 0] + params.map.margin])
+    ys = np.concatenate([[start[1] - half, start[1] + half], path_xy[:, 1] - params.map.margin, path_xy[:, 1] + params.map.margin])
+    x0 = math.floor(xs.min() / res) * res
+    y0 = math.floor(ys.min() / res) * res
+    return GridGeometry.covering(x0, y0, xs.max(), ys.max(), res)
+
+
+def dead_reckoning(start, iterations: list[Iteration]) -> np.ndarray:
+    """(K, 3) poses at the end of each iteration from the commanded velocities alone."""
+    pose = np.asarray(start, np.float64)
+    out = np.empty((len(iterations), 3))
+    for k, it in enumerate(iterations):
+        pose = integrate_pose(pose, it.motion, it.t1 - it.t0)
+        out[k] = pose
+    return out
+
+
+# ----------------------------------------------------------------------------- laser logs
+
+
+def laser_geometry(path_xy: np.ndarray, reach: float, resolution: float) -> GridGeometry:
+    """A grid covering the odometry path plus the laser's reach (m) around it."""
+    x0 = math.floor((path_xy[:, 0].min() - reach) / resolution) * resolution
+    y0 = math.floor((path_xy[:, 1].min() - reach) / resolution) * resolution
+    return GridGeometry.covering(x0, y0, path_xy[:, 0].max() + reach, path_xy[:, 1].max() + reach, resolution)

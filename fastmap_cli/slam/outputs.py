@@ -1,0 +1,234 @@
+"""A SLAM job's outputs: result.mcap messages per iteration, the final maps, metrics, PNG, JSON.
+
+``ResultWriter`` writes ``OUT/result.mcap`` through a ``.partial`` file that replaces the
+final name only when the run completes; ``metrics(job, ...)`` builds ``metrics.json``'s
+dictionary for either kind of log; ``write_png`` renders map.png.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import resource
+from pathlib import Path
+
+import numpy as np
+
+from fastmap_cli.log import LogWriter
+from fastmap_cli.log import foxglove as fx
+from fastmap_cli.render import render_map_png
+from fastmap_cli.slam import consistency as cs
+from fastmap_cli.slam import extract, laser
+from fastmap_cli.slam import metrics as mt
+from fastmap_cli.slam.dpmap import GridGeometry
+from fastmap_cli.slam.params import SlamParams
+from fastmap_cli.slam.prior import course_masks
+
+
+class ResultWriter:
+    """result.mcap of one job: the prior, then per iteration the best pose, the reference
+    trajectory, the particles (subsampled), filter stats and at intervals the best map."""
+
+    def __init__(self, outdir: Path, job, params: SlamParams):
+        self.job, self.params, self.geo = job, params, job.geometry
+        self.tmp, self.final = outdir / "result.mcap.partial", outdir / "result.mcap"
+        self.sub = np.random.default_rng(params.seed + 1)
+        self.rows: list[dict] = []
+        self.w = None
+
+    def __enter__(self):
+        self.w = LogWriter(self.tmp, metadata=self.job.meta).__enter__()
+        if self.job.prior is not None:
+            geo = self.geo
+            occ_prior = extract.occupancy(self.job.prior[0], self.job.prior[1], geo.resolution, geo.shape)
+            self.w.write("/slam/prior_map", 0, fx.grid_message(0, occ_prior, geo.origin, geo.resolution))
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.w.__exit__(exc_type, exc, tb)
+            if exc_type is None:
+                os.replace(self.tmp, self.final)
+        finally:
+            if self.tmp.exists():
+                self.tmp.unlink()
+        return False
+
+    def iteration(self, k: int, st, pf, dpmap) -> None:
+        """Write iteration k's messages and keep its stats row."""
+        w, geo, params = self.w, self.geo, self.params
+        t_ns = int(round(float(self.job.times[k]) * 1e9))
+        w.write("/slam/pose", t_ns, fx.pose_in_frame(t_ns, *st.best_pose))
+        w.write("/slam/dead_reckoning", t_ns, fx.pose_in_frame(t_ns, *self.job.reference[k]))
+        poses = pf.poses
+        if len(poses) > params.output.particle_poses:
+            poses = poses[np.sort(self.sub.choice(len(poses), params.output.particle_poses, replace=False))]
+        w.write("/slam/particles", t_ns, fx.poses_in_frame(t_ns, poses[:, 0], poses[:, 1], poses[:, 2]))
+        row = {"iteration": k, "t": float(self.job.times[k]), "ess": st.ess, "distinct_parents": st.distinct_parents,
+               "seconds": st.seconds, "n_particles": pf.n, "tree_nodes": dpmap.tree_nodes,
+               "grid_entries": dpmap.grid_entries, "resampled": st.resampled,
+               "best_log_weight": st.best_log_weight}
+        w.write("/slam/stats", t_ns, row)
+        self.rows.append(row)
+        n_iter = len(self.job.iterations)
+        if params.output.map_every and (k + 1) % params.output.map_every == 0 and k + 1 < n_iter:
+            occ = extract.particle_occupancy(dpmap, st.best)
+            w.write("/slam/map", t_ns, fx.grid_message(t_ns, occ, geo.origin, geo.resolution))
+
+    def final_maps(self, pf, dpmap):
+        """Write the best particle's /slam/map and the top distinct maps; return (best, its occupancy)."""
+        w, geo = self.w, self.geo
+        t_end = int(round(float(self.job.times[-1]) * 1e9))
+        best = pf.best_index()
+        best_occ = extract.particle_occupancy(dpmap, best)
+        w.write("/slam/map", t_end, fx.grid_message(t_end, best_occ, geo.origin, geo.resolution))
+        order = np.argsort(-pf.logw, kind="stable")
+        shown, k = set(), 0
+        for j in order:
+            node = int(dpmap.node[j])
+            if node in shown:
+                continue
+            shown.add(node)
+            occ = best_occ if k == 0 else extract.particle_occupancy(dpmap, int(j))
+            w.write(f"/slam/top_maps/{k}", t_end, fx.grid_message(t_end, occ, geo.origin, geo.resolution))
+            k += 1
+            if k >= self.params.output.top_maps:
+                break
+        return best, best_occ
+
+
+def filter_summary(stats_rows: list[dict], seconds: list[float], n_particles: int) -> dict:
+    res = [r for r in stats_rows if r["resampled"]]
+    return {
+        "seconds_per_iteration_mean": float(np.mean(seconds)),
+        "seconds_per_iteration_p95": float(np.percentile(seconds, 95)),
+        "seconds_total": float(np.sum(seconds)),
+        "resampled_iterations": len(res),
+        "mean_ess": float(np.mean([r["ess"] for r in stats_rows])),
+        "min_distinct_parents_when_resampled": int(min([r["distinct_parents"] for r in res], default=n_particles)),
+        "mean_distinct_parents_when_resampled": float(np.mean([r["distinct_parents"] for r in res])) if res else float(n_particles),
+    }
+
+
+def _memory(dpmap) -> dict:
+    return {"peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "map_memory_mb": dpmap.nbytes() / 2**20, "tree_nodes": dpmap.tree_nodes,
+            "grid_entries": dpmap.grid_entries}
+
+
+def metrics(job, params: SlamParams, log_path, rows: list[dict], seconds: list[float], online: np.ndarray,
+            lineage: np.ndarray, best_occ: np.ndarray, dpmap, jit_s: float) -> dict:
+    """metrics.json's dictionary: the run, the filter's statistics and the accuracy scores."""
+    head = {"log": str(log_path), "particles": params.particles, "resolution": params.resolution,
+            "seed": params.seed}
+    if job.kind == "laser":
+        return _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s)
+    out = dict(head)
+    out.update({"prior": None if job.prior_course is None else job.prior_course.name,
+                "iterations": len(job.iterations)})
+    summary = filter_summary(rows, seconds, params.particles)
+    out.update({k: summary[k] for k in ("seconds_per_iteration_mean", "seconds_per_iteration_p95", "seconds_total")})
+    out["jit_seconds"] = jit_s
+    out.update(_memory(dpmap))
+    out.update({k: summary[k] for k in ("resampled_iterations", "mean_ess", "min_distinct_parents_when_resampled",
+                                        "mean_distinct_parents_when_resampled")})
+    out.update(evaluate_result(job.data, job.truth_course, job.prior_course, job.geometry, best_occ, lineage, online,
+                               job.reference, job.times, params))
+    return out
+
+
+def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> dict:
+    log, geo = job.data, job.geometry
+    max_range = laser.no_return_threshold(log.max_range, params.laser)
+    used = laser.used_beams(log.ranges, max_range, params.laser)
+    beams = [it.beams for it in job.iterations]
+    odom = job.reference
+    thr = params.map.occupied_threshold
+    slam_score, _ = cs.scan_consistency(lineage, beams, laser.endpoints(lineage, log.ranges, log.angles, log.mount, used),
+                                        geo, job.model, thr)
+    odom_score, _ = cs.scan_consistency(odom, beams, laser.endpoints(odom, log.ranges, log.angles, log.mount, used),
+                                        geo, job.model, thr)
+    out = dict(head)
+    out.update({"prior": None, "iterations": len(job.iterations), "motion_model": "differential",
+                "beams_used": int(used.sum()), "no_return_threshold_m": max_range})
+    out.update(filter_summary(rows, seconds, params.particles))
+    out["jit_seconds"] = jit_s
+    out.update(_memory(dpmap))
+    out.update({
+        "scan_consistency": slam_score,
+        "odometry_scan_consistency": odom_score,
+        "scan_consistency_definition": ("fraction of used beam endpoints within one cell of an occupied cell "
+                                        "(occupancy > map.occupied_threshold) of the map that one noise-free "
+                                        "particle writes from all scans at the trajectory's poses"),
+        "final_odometry_offset_m": float(np.hypot(*(lineage[-1, :2] - odom[-1, :2]))),
+    })
+    return out
+
+
+def evaluate_result(data, truth_course, prior_course, geo: GridGeometry, occ, lineage, online, dr, t_iter,
+                    params: SlamParams) -> dict:
+    """Trajectory and map metrics against /truth/pose and the attached course (when present)."""
+    out: dict = {}
+    if data.truth is not None and len(data.truth) >= 2:
+        truth = mt.interpolate_poses(t_iter, data.truth_t, data.truth)
+        est = lineage
+        out["ate_m"] = mt.ate(est, truth)
+        out["ate_online_m"] = mt.ate(online, truth)
+        out["dead_reckoning_ate_m"] = mt.ate(dr, truth)
+        pe, he = mt.pose_error(est[-1], truth[-1])
+        out["final_pose_error_m"] = pe
+        out["final_heading_error_rad"] = he
+        dpe, dhe = mt.pose_error(dr[-1], truth[-1])
+        out["dead_reckoning_final_pose_error_m"] = dpe
+        if truth_course is not None:
+            outline, free = course_masks(truth_course, geo, "truth")
+            # cells inside closed objects can never be observed: not scored
+            region = mt.near_path(data.truth[:, :2], geo, params.output.metrics_range) & (outline | free)
+            out.update(mt.map_scores(occ, outline, region, params.map.occupied_threshold))
+            out["metrics_range_m"] = params.output.metrics_range
+            if prior_course is not None:
+                changes = mt.changes_between(truth_course.objects, prior_course.prior_objects)
+                out["changed_objects"] = mt.changed_object_report(changes, occ, outline, geo, params.map.occupied_threshold)
+    return out
+
+
+def write_png(path: Path, job, occ, lineage, params: SlamParams) -> None:
+    geo = job.geometry
+    if job.kind == "laser":
+        title = f"fastmap slam: {params.particles} particles, {params.resolution * 100:g} cm, laser"
+        render_map_png(path, occ, geo.origin, geo.resolution,
+                       trajectories={"estimate": lineage[:, :2], "odometry": job.reference[:, :2]}, title=title)
+        return
+    data, truth_course, prior_course = job.data, job.truth_course, job.prior_course
+    trajs = {"estimate": lineage[:, :2], "dead_reckoning": job.reference[:, :2]}
+    if data.truth is not None:
+        trajs["truth"] = data.truth[:, :2]
+    segs = truth_course.segments("truth")[0] if truth_course is not None else None
+    prior = None
+    if prior_course is not None:
+        full, _ = course_masks(prior_course, geo, "prior")
+        prior = (full.astype(np.float32), geo.origin, geo.resolution)
+    title = f"fastmap slam: {params.particles} particles, {params.resolution * 100:g} cm"
+    render_map_png(path, occ, geo.origin, geo.resolution, trajectories=trajs, segments=segs, title=title, prior=prior)
+
+
+def write_json(path: Path, obj: dict) -> None:
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(json.dumps(_clean(obj), indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _clean(v):
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
