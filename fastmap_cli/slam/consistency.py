@@ -16,6 +16,8 @@ walls and an unclosed loop lower the score. 1.0 = every endpoint on a wall of th
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from fastmap_cli.slam import extract
@@ -39,16 +41,7 @@ def endpoint_score(occ: np.ndarray, geo: GridGeometry, points: np.ndarray, thres
     if len(points) == 0:
         return float("nan")
     occupied = np.nan_to_num(np.asarray(occ, np.float64), nan=0.0) > threshold
-    near = np.zeros((geo.ny + 2, geo.nx + 2), bool)
-    for dy in (0, 1, 2):
-        for dx in (0, 1, 2):
-            near[dy:dy + geo.ny, dx:dx + geo.nx] |= occupied
-    ix = np.floor((points[:, 0] - geo.x0) / geo.resolution).astype(np.int64) + 1
-    iy = np.floor((points[:, 1] - geo.y0) / geo.resolution).astype(np.int64) + 1
-    inside = (ix >= 0) & (ix < geo.nx + 2) & (iy >= 0) & (iy < geo.ny + 2)
-    hit = np.zeros(len(points), bool)
-    hit[inside] = near[iy[inside], ix[inside]]
-    return float(hit.mean())
+    return float(_near(occupied, geo, points).mean())
 
 
 def scan_consistency(poses: np.ndarray, beams_per_scan: list[np.ndarray], points: np.ndarray,
@@ -56,3 +49,98 @@ def scan_consistency(poses: np.ndarray, beams_per_scan: list[np.ndarray], points
     """(score, the trajectory's occupancy map): see the module docstring."""
     occ = trajectory_map(poses, beams_per_scan, geo, model)
     return endpoint_score(occ, geo, points, threshold), occ
+
+
+def passes_over_start(xy: np.ndarray, tail: float = 0.08, near: float = 5.0) -> tuple[np.ndarray, np.ndarray] | None:
+    """Iteration indices of a first and a last pass over the same place of a path (K, 2) m.
+
+    The last pass is the final ``tail`` of the iterations (at least 10); the first pass is
+    every iteration of the first half whose pose is within ``near`` m of a last-pass pose.
+    None when the path does not come back to where it was in its first half.
+    """
+    k = len(xy)
+    n_last = max(10, int(round(tail * k)))
+    if k < 2 * n_last:
+        return None
+    last = np.arange(k - n_last, k)
+    half = xy[: k // 2]
+    d = np.hypot(half[:, None, 0] - xy[None, last, 0], half[:, None, 1] - xy[None, last, 1]).min(axis=1)
+    first = np.flatnonzero(d <= near)
+    if len(first) == 0:
+        return None
+    return first, last
+
+
+def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_of, geo: GridGeometry,
+                 model: np.ndarray, threshold: float = 0.5, search_m: float = 1.0, search_deg: float = 10.0) -> dict:
+    """How well a trajectory closes its loop: the last pass over the start against the first.
+
+    The map written from the first pass's scans alone (at the trajectory's poses) is the
+    reference; the last pass's endpoints (``endpoints_of(indices) -> (M, 2)`` m) are scored
+    against it where it is known (``closure_score``, as ``endpoint_score``). Then the last
+    pass is shifted rigidly (within ``search_m`` m and ``search_deg`` degrees, about its
+    centroid) to where it fits the first pass best: ``closure_offset_m`` and
+    ``closure_offset_deg`` are that shift, how far apart the estimate places the two passes
+    (0 for a closed loop with single walls). Empty dict when the path has no such passes.
+    """
+    passes = passes_over_start(np.asarray(poses)[:, :2])
+    if passes is None:
+        return {}
+    first, last = passes
+    occ = trajectory_map(poses[first], [beams_per_scan[k] for k in first], geo, model)
+    pts = endpoints_of(last)
+    known = _near(np.isfinite(occ), geo, pts)
+    pts = pts[known]
+    if len(pts) == 0:
+        return {}
+    near = _near_mask(np.nan_to_num(occ, nan=0.0) > threshold)
+    c = pts.mean(axis=0)
+    rel = pts - c
+
+    def score(dx, dy, dth):
+        cs_, sn = np.cos(dth), np.sin(dth)
+        q = np.stack([c[0] + dx + cs_ * rel[:, 0] - sn * rel[:, 1], c[1] + dy + sn * rel[:, 0] + cs_ * rel[:, 1]], 1)
+        return _lookup(near, geo, q).mean()
+
+    def search(best, xs, ys, ths):
+        for dth in ths:
+            for dx in xs:
+                for dy in ys:
+                    s = score(dx, dy, dth)
+                    # ties keep the smaller shift
+                    if s > best[0] + 1e-12 or (abs(s - best[0]) <= 1e-12 and math.hypot(dx, dy) < math.hypot(best[1], best[2])):
+                        best = (s, dx, dy, dth)
+        return best
+
+    coarse = 2 * geo.resolution
+    shifts = np.arange(-search_m, search_m + 1e-9, coarse)
+    best = search((score(0.0, 0.0, 0.0), 0.0, 0.0, 0.0), shifts, shifts,
+                  np.radians(np.arange(-search_deg, search_deg + 1e-9, 1.0)))
+    fine = np.arange(-coarse, coarse + 1e-9, geo.resolution / 2)
+    best = search(best, best[1] + fine, best[2] + fine, best[3] + np.radians(np.arange(-1.0, 1.0 + 1e-9, 0.25)))
+    return {"closure_score": score(0.0, 0.0, 0.0), "closure_best_score": best[0],
+            "closure_offset_m": float(math.hypot(best[1], best[2])), "closure_offset_deg": float(math.degrees(best[3])),
+            "closure_first_pass": [int(first[0]), int(first[-1])], "closure_last_pass": [int(last[0]), int(last[-1])]}
+
+
+def _near_mask(mask: np.ndarray) -> np.ndarray:
+    ny, nx = mask.shape
+    near = np.zeros((ny + 2, nx + 2), bool)
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            near[dy:dy + ny, dx:dx + nx] |= mask
+    return near
+
+
+def _lookup(near: np.ndarray, geo: GridGeometry, points: np.ndarray) -> np.ndarray:
+    ix = np.floor((points[:, 0] - geo.x0) / geo.resolution).astype(np.int64) + 1
+    iy = np.floor((points[:, 1] - geo.y0) / geo.resolution).astype(np.int64) + 1
+    inside = (ix >= 0) & (ix < geo.nx + 2) & (iy >= 0) & (iy < geo.ny + 2)
+    hit = np.zeros(len(points), bool)
+    hit[inside] = near[iy[inside], ix[inside]]
+    return hit
+
+
+def _near(mask: np.ndarray, geo: GridGeometry, points: np.ndarray) -> np.ndarray:
+    """Points (M, 2) within one cell of a True cell of mask (ny, nx)."""
+    return _lookup(_near_mask(mask), geo, points)

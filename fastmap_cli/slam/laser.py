@@ -137,7 +137,7 @@ def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_ran
     rows[:, ob.B_FREE_W] = p.free_weight
     rows[:, ob.B_STOP_W] = p.stop_weight
     rows[:, ob.B_EPS] = p.outlier
-    rows[:, ob.B_UNIFORM] = 1.0 / max_range
+    rows[:, ob.B_UNIFORM] = p.outlier_density if p.outlier_density > 0 else 1.0 / max_range
     return rows
 
 

@@ -163,6 +163,10 @@ def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> d
                                         "particle writes from all scans at the trajectory's poses"),
         "final_odometry_offset_m": float(np.hypot(*(lineage[-1, :2] - odom[-1, :2]))),
     })
+    for name, traj in (("loop", lineage), ("odometry_loop", odom)):
+        closure = cs.loop_closure(traj, beams, lambda idx, p=traj: laser.endpoints(
+            p[idx], log.ranges[idx], log.angles, log.mount, used[idx]), geo, job.model, thr)
+        out[name] = closure or None
     return out
 
 

@@ -153,6 +153,7 @@ class LaserParams:
     sigma: float = 0.03
     sigma_per_m: float = 0.005
     outlier: float = 0.1
+    outlier_density: float = 0.0      # 1/m; 0: uniform over the no-return threshold (1 / max_range)
     free_weight: float = 1.0
     stop_weight: float = 1.0
     likelihood_power: float = 0.3
