@@ -46,7 +46,10 @@ SCAN_PERIOD = 0.1  # s between synthesised scan times
 DEFAULT_MAX_RANGE = 8.183  # m, loop5's no-return plateau (SICK LMS 8 m mode)
 LASER_ID = "laser0"
 LASER_FRAME = "laser"
-LASER_MOUNT = {"id": LASER_ID, "kind": "laser", "x": 0.0, "y": 0.0, "yaw": 0.0}
+# The original DP-SLAM's robot carries its laser 0.40 m ahead of the centre of rotation (its
+# ThisRobot.h TURN_RADIUS): the logged odometry is the centre's, so a turn in place moves the
+# laser along a 0.40 m circle. With the laser at the centre, every corner of loop5 is skewed.
+LASER_MOUNT = {"id": LASER_ID, "kind": "laser", "x": 0.40, "y": 0.0, "yaw": 0.0}
 
 ODOM_TOPIC = "/odom/pose"
 SCAN_TOPIC = "/laser/scan"
