@@ -15,7 +15,7 @@ import pytest
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.sweep.cli_glue import parse_sweep_options, run_sweep_command
-from fastmap_cli.sweep.job import slam_params
+from fastmap_cli.slam.flat_params import params_from_flat
 from fastmap_cli.sweep.runner import run_sweep
 from fastmap_cli.sweep.summary import MEASURED
 from tests.cli_runner import run_cli as run
@@ -105,7 +105,7 @@ def test_pool_and_dask_give_the_same_eight_complete_rows(tiny_logs, tmp_path):
     params = {k: row[k] for k in ("particles", "resolution", "motion.translation_noise", "seed")}
     from fastmap_cli.slam.run import run_slam
 
-    single = run_slam(tiny_logs[0], slam_params(params), tmp_path / "single")
+    single = run_slam(tiny_logs[0], params_from_flat(params), tmp_path / "single")
     assert (tmp_path / "single" / "map.png").read_bytes() == (pool.outdir / row["job_id"] / "map.png").read_bytes()
     assert single["ate_m"] == row["ate_m"] and single["seed"] == row["seed"]
 

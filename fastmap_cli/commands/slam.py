@@ -50,9 +50,9 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
         return
 
     from fastmap_cli.slam.run import run_slam
-    from fastmap_cli.sweep.job import slam_params
+    from fastmap_cli.slam.flat_params import params_from_flat
 
-    params = slam_params({**single_params(grid), "seed": seed})
+    params = params_from_flat({**single_params(grid), "seed": seed})
     metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line())
     _summary(metrics, output)
 

@@ -139,10 +139,6 @@ class LogReader:
                 self.metadata[md.name] = dict(md.metadata)
         self.attachments: dict[str, bytes] = {a.name: a.data for a in scan.attachments}
 
-    @property
-    def topics(self) -> list[str]:
-        return sorted(self.counts())
-
     def counts(self) -> dict[str, int]:
         """Message count per topic (topics with a channel but no message count 0)."""
         c = Counter(self._topic_of[m.channel_id] for m in self._messages)

@@ -145,17 +145,6 @@ class LogWriter:
         os.fsync(self._file.fileno())
         self._file.close()
 
-    def abort(self) -> None:
-        """Flush what was written and close the file without a summary (it stays recoverable)."""
-        if self._closed:
-            return
-        self._stop_syncer()
-        try:
-            self._writer.flush()
-            os.fsync(self._file.fileno())
-        finally:
-            self._file.close()
-
     def __enter__(self) -> "LogWriter":
         return self
 

@@ -3,6 +3,7 @@
 Modules, bottom up:
 
 - ``params``: the parameters of one job (a dataclass tree, ``--set group.name=value``).
+- ``flat_params``: a job's parameters from the flat form of the command line and the sweep.
 - ``sensor_models``: raw values (IR ADC, sonar ticks) to metres, per-beam noise, beam tables.
 - ``motion``: omni-wheel motion sampled from pot codes with proportional noise.
 - ``raytrace``: grid traversal (Amanatides-Woo) with the distance travelled in each cell.
@@ -16,7 +17,7 @@ Modules, bottom up:
 - ``reference``: a naive grid-per-particle implementation of the same maths (tests, benchmark).
 - ``prior``: the global map laid in under the root node.
 - ``filter``: log weights, effective sample size, low-variance resampling.
-- ``extract``: a particle's map as an occupancy array.
+- ``occupancy``: a particle's map as an occupancy array (d, h counts to 0..1, NaN unknown).
 - ``metrics``: trajectory and map errors against the truth.
 - ``run``: reading a raw log, running the filter, writing the results (``run_slam``).
 - ``benchmark``: seconds per iteration, shared grid vs the reference (``fastmap bench``).

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fastmap_cli.slam import extract
+from fastmap_cli.slam import occupancy
 from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
 
 
@@ -31,7 +31,7 @@ def trajectory_map(poses: np.ndarray, beams_per_scan: list[np.ndarray], geo: Gri
         slots = np.asarray(poses[k], np.float64).reshape(1, 1, 3)
         _, best, inlier = m.evaluate(slots, beams)
         m.commit(idx, slots, beams, best, inlier)
-    return extract.particle_occupancy(m, 0)
+    return occupancy.particle_occupancy(m, 0)
 
 
 def endpoint_score(occ: np.ndarray, geo: GridGeometry, points: np.ndarray, threshold: float = 0.5) -> float:

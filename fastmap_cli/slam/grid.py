@@ -301,13 +301,6 @@ def lookup_below(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c
 
 
 @njit(cache=True, nogil=True)
-def lookup(parent, tables, pool, root, start, cell):
-    """(d, h, stamp) of ``cell`` in the map of node ``start`` (not for hot loops)."""
-    return lookup_a(parent, tables[0], tables[1], tables[2], pool[0], pool[1], root[0], root[1], root[2],
-                    start, 0, cell)
-
-
-@njit(cache=True, nogil=True)
 def absorb(tables, pool, gstate, fheads, keep, other):
     """Merge node ``other``'s entries into ``keep``'s table; ``keep``'s win conflicts.
 

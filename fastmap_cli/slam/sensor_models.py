@@ -107,21 +107,3 @@ def sonar_rows(sensor_idx, ranges, slots, us_mounts: np.ndarray, p: SonarParams)
     rows[:, ob.B_EPS] = p.outlier
     rows[:, ob.B_UNIFORM] = 1.0 / p.max_range
     return rows
-
-
-def line_rows(mount_xyyaw: np.ndarray, ranges, slots, sigma, max_range: float, outlier: float,
-              free_weight: float = 1.0, stop_weight: float = 1.0) -> np.ndarray:
-    """Beam rows for generic single-line range readings (e.g. a laser), mounts (k, 3)."""
-    ranges = np.asarray(ranges, np.float64)
-    rows = np.zeros((len(ranges), ob.BEAM_FIELDS))
-    rows[:, ob.B_KIND] = ob.KIND_LINE
-    rows[:, ob.B_SLOT] = slots
-    rows[:, ob.B_MX:ob.B_YAW + 1] = mount_xyyaw
-    rows[:, ob.B_RANGE] = ranges
-    rows[:, ob.B_SIGMA] = sigma
-    rows[:, ob.B_LINES] = 1
-    rows[:, ob.B_FREE_W] = free_weight
-    rows[:, ob.B_STOP_W] = stop_weight
-    rows[:, ob.B_EPS] = outlier
-    rows[:, ob.B_UNIFORM] = 1.0 / max_range
-    return rows

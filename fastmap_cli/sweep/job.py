@@ -32,36 +32,17 @@ JobFn = Callable[[str, dict, str], dict]
 
 def run_slam_job(log_path: str, params: dict, outdir: str) -> dict:
     """The default job: one ``fastmap slam`` run of ``log_path`` into ``outdir``."""
+    from fastmap_cli.slam.flat_params import params_from_flat
     from fastmap_cli.slam.run import run_slam  # heavy (numba): import in the worker only
 
-    return run_slam(log_path, slam_params(params), outdir)
-
-
-def slam_params(flat: dict[str, Any]):
-    """A sweep job's flat parameters (``particles``, ``resolution``, ``prior``, ``seed`` and
-    dotted ``group.name`` overrides) as ``SlamParams``; UserError for an unknown or bad one."""
-    from fastmap_cli.slam.params import SlamParams
-
-    top = {k: v for k, v in flat.items() if "." not in k}
-    known = {f for f in SlamParams.__dataclass_fields__ if f not in SlamParams.GROUPS}
-    for k in top:
-        if k not in known:
-            raise UserError(f"--{k}", f"is not a SLAM parameter (known: {', '.join(sorted(known))}; "
-                                      "groups take --set GROUP.NAME=VALUE)")
-    params = SlamParams.from_dict(top)
-    overrides = [f"{k}={_override_text(v)}" for k, v in flat.items() if "." in k]
-    return params.with_overrides(overrides)  # validates, also when there are no overrides
+    return run_slam(log_path, params_from_flat(params), outdir)
 
 
 def validate_slam_params(flat: dict[str, Any]) -> None:
     """Raise UserError if ``flat`` is not a valid SLAM job (run before any job starts)."""
-    slam_params(flat)
+    from fastmap_cli.slam.flat_params import params_from_flat
 
-
-def _override_text(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return "" if v is None else str(v)
+    params_from_flat(flat)
 
 
 def execute_job(job_fn: JobFn | None, job: dict[str, Any], outdir: str) -> dict[str, Any]:

@@ -6,7 +6,7 @@
 - :mod:`robot`: :class:`SimulatedRobot`, the source the record loop drives.
 """
 
-from fastmap_cli.devices.sim.params import IrParams, MotionParams, SimParams, SonarParams
+from fastmap_cli.devices.sim.params import SimIrParams, SimMotionParams, SimParams, SimSonarParams
 from fastmap_cli.devices.sim.robot import SimulatedRobot
 
-__all__ = ["IrParams", "MotionParams", "SimParams", "SimulatedRobot", "SonarParams"]
+__all__ = ["SimIrParams", "SimMotionParams", "SimParams", "SimulatedRobot", "SimSonarParams"]

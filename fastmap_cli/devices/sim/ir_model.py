@@ -1,4 +1,4 @@
-"""Numba kernels of the Sharp GP2D12 infrared model (thesis 2.2; parameters in params.IrParams).
+"""Numba kernels of the Sharp GP2D12 infrared model (thesis 2.2; parameters in params.SimIrParams).
 
 Distances in metres, ADC in 10-bit steps (0..1023). ``p`` is the packed parameter array
 (:func:`fastmap_cli.devices.sim.params.pack_ir`); ``mtab`` the per-material table

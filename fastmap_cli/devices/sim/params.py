@@ -19,7 +19,7 @@ from fastmap_cli.overrides import apply_overrides
 
 
 @dataclass
-class IrParams:
+class SimIrParams:
     """Sharp GP2D12 model (thesis 2.2).
 
     ADC from distance: the inverse of the thesis fit ``distance_mm = fit_a / (adc - fit_b)``;
@@ -61,7 +61,7 @@ class IrParams:
 
 
 @dataclass
-class SonarParams:
+class SimSonarParams:
     """Devantech SRF04 model (thesis 2.3).
 
     The cone's reach at off-axis angle a is ``max_range * cos(pi/2 * a / half_angle)^cone_exponent``
@@ -101,7 +101,7 @@ class SonarParams:
 
 
 @dataclass
-class MotionParams:
+class SimMotionParams:
     """Omni-wheel motion (thesis 5.2, defs.h ROBOT_MOVE_DEV_SIM / ROBOT_TURN_DEV_SIM = 5 %).
 
     Each motion command is executed with its own error, drawn once per command: the
@@ -126,9 +126,9 @@ class MotionParams:
 
 @dataclass
 class SimParams:
-    ir: IrParams = field(default_factory=IrParams)
-    sonar: SonarParams = field(default_factory=SonarParams)
-    motion: MotionParams = field(default_factory=MotionParams)
+    ir: SimIrParams = field(default_factory=SimIrParams)
+    sonar: SimSonarParams = field(default_factory=SimSonarParams)
+    motion: SimMotionParams = field(default_factory=SimMotionParams)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -210,7 +210,7 @@ MO_NOISE, MO_TRANS, MO_ROT, MO_DRIFT, MO_DRIFT_OMEGA, MO_DRIFT_LAT, MO_COLLISION
 MO_NPARAMS = 10
 
 
-def pack_ir(p: IrParams) -> np.ndarray:
+def pack_ir(p: SimIrParams) -> np.ndarray:
     a = np.zeros(IR_NPARAMS)
     a[[IR_FIT_A, IR_FIT_B, IR_BEAM_WIDTH, IR_BEAM_RAYS, IR_MAX_DETECT, IR_NO_DET_ADC]] = (
         p.fit_a, p.fit_b, p.beam_width, p.beam_rays, p.max_detect_range, p.no_detection_adc)
@@ -225,7 +225,7 @@ def pack_ir(p: IrParams) -> np.ndarray:
     return a
 
 
-def pack_sonar(p: SonarParams) -> np.ndarray:
+def pack_sonar(p: SimSonarParams) -> np.ndarray:
     a = np.zeros(US_NPARAMS)
     a[[US_MAX_RANGE, US_HALF_ANGLE, US_CONE_EXP, US_CONE, US_MIN_RANGE, US_ANGLE_STEP]] = (
         p.max_range, math.radians(p.half_angle_deg), p.cone_exponent, p.cone, p.min_range, math.radians(p.angle_step_deg))
@@ -237,7 +237,7 @@ def pack_sonar(p: SonarParams) -> np.ndarray:
     return a
 
 
-def pack_motion(p: MotionParams, base_radius: float, robot_radius: float) -> np.ndarray:
+def pack_motion(p: SimMotionParams, base_radius: float, robot_radius: float) -> np.ndarray:
     a = np.zeros(MO_NPARAMS)
     a[:] = (p.noise, p.translation_noise, p.rotation_noise, p.drift, p.drift_omega_per_m,
             p.drift_lateral_per_m, p.collisions, p.substep, base_radius, robot_radius)

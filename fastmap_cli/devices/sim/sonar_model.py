@@ -1,4 +1,4 @@
-"""Numba kernels of the Devantech SRF04 sonar model (thesis 2.3; parameters in params.SonarParams).
+"""Numba kernels of the Devantech SRF04 sonar model (thesis 2.3; parameters in params.SimSonarParams).
 
 ``p`` is the packed parameter array (:func:`fastmap_cli.devices.sim.params.pack_sonar`),
 ``mtab`` the per-material table (see ir_model). Distances in metres, times in seconds.
