@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,8 +25,9 @@ from fastmap_cli.course import load_course
 from fastmap_cli.devices.controllers import course_controller
 from fastmap_cli.devices.record_loop import record
 from fastmap_cli.devices.robot import Robot
-from fastmap_cli.devices.usb.fake_backend import FakeUsbBus
 from fastmap_cli.log import LogWriter
+
+REPO = Path(__file__).resolve().parents[1]  # the fake boards live in the repo's tests/fakes/
 
 
 class Timed:
@@ -57,6 +59,10 @@ class Timed:
 
 
 def run_once(duration: float, latency_ms: float) -> dict:
+    if str(REPO) not in sys.path:
+        sys.path.insert(0, str(REPO))
+    from tests.fakes.usb_bus import FakeUsbBus
+
     bus = FakeUsbBus()
     sensor = bus.add_board("sensor", latency_s=latency_ms / 1000)
     bus.add_board("motor", latency_s=latency_ms / 1000)

@@ -7,6 +7,7 @@ Lazy loading keeps ``fastmap --help`` fast (no numba, numpy or rerun import).
 from __future__ import annotations
 
 import importlib
+import logging
 import sys
 
 import click
@@ -50,7 +51,8 @@ class LazyGroup(click.Group):
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="fastmap")
-@click.option("--debug", is_flag=True, help="Show the full traceback on errors.")
+@click.option("--debug", is_flag=True,
+              help="Show the full traceback on errors and the debug log (e.g. the USB byte trace).")
 @click.pass_context
 def cli(ctx: click.Context, debug: bool) -> None:
     """fastmap: fast local mapping for small robots with cheap, noisy range sensors.
@@ -65,6 +67,35 @@ def cli(ctx: click.Context, debug: bool) -> None:
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
+    show_debug_log(debug)
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is at the time of each record."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value):
+        pass
+
+
+_DEBUG_HANDLER = _StderrHandler()
+_DEBUG_HANDLER.setFormatter(logging.Formatter("%(name)s: %(message)s"))
+
+
+def show_debug_log(on: bool) -> None:
+    """Send the ``fastmap.*`` loggers' DEBUG records to stderr (on) or stop doing so (off)."""
+    logger = logging.getLogger("fastmap")
+    if on:
+        logger.setLevel(logging.DEBUG)
+        if _DEBUG_HANDLER not in logger.handlers:
+            logger.addHandler(_DEBUG_HANDLER)
+    else:
+        logger.setLevel(logging.NOTSET)
+        logger.removeHandler(_DEBUG_HANDLER)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -24,7 +24,7 @@ from fastmap_cli.devices.boards import (
     open_boards,
 )
 from fastmap_cli.devices.robot import Robot
-from fastmap_cli.devices.usb.fake_backend import (
+from tests.fakes.usb_bus import (
     THESIS_MOTOR_SERIAL,
     THESIS_SENSOR_SERIAL,
     FakeUsbBus,
@@ -32,6 +32,7 @@ from fastmap_cli.devices.usb.fake_backend import (
 )
 from fastmap_cli.devices.usb.transport import FtdiTransport, TransportError, list_devices
 from fastmap_cli.errors import UserError
+from fastmap_cli.paths import ROOT
 
 STOP = (0x40, 0x40, 0x40)
 
@@ -263,7 +264,7 @@ def test_robot_restores_signal_handlers(bus, clock):
 
 _CHILD = textwrap.dedent("""
     import atexit, json, os, sys, time
-    from fastmap_cli.devices.usb.fake_backend import FakeUsbBus
+    from tests.fakes.usb_bus import FakeUsbBus
     from fastmap_cli.devices.robot import Robot
     bus = FakeUsbBus()
     bus.add_board("sensor")
@@ -285,7 +286,8 @@ _CHILD = textwrap.dedent("""
 
 @pytest.mark.parametrize("how", ["sigterm", "atexit"])
 def test_motors_stop_when_the_process_ends(how):
-    proc = subprocess.Popen([sys.executable, "-c", _CHILD, how], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, how], cwd=ROOT,  # the child imports tests.fakes
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == "driving"

@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fastmap_cli.devices import boards
-from fastmap_cli.devices.usb.fake_firmware import FIRMWARE_DIR, FirmwareBoard, build_firmware
+from tests.fakes.firmware import FIRMWARE_DIR, FirmwareBoard, build_firmware
 
 TICKS_PER_S = 10_000
 

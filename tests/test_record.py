@@ -15,8 +15,9 @@ from pathlib import Path
 import pytest
 
 from fastmap_cli.cli import main
-from fastmap_cli.devices.usb.fake_backend import THESIS_MOTOR_SERIAL, THESIS_SENSOR_SERIAL, FakeUsbBus
+from tests.fakes.usb_bus import THESIS_MOTOR_SERIAL, THESIS_SENSOR_SERIAL, FakeUsbBus
 from fastmap_cli.log import LogReader
+from fastmap_cli.paths import ROOT
 from fastmap_cli.log.schemas import schema_for_topic, validate_message
 
 STOP = (0x40, 0x40, 0x40)
@@ -172,7 +173,7 @@ def test_record_the_simulator(tmp_path):
 
 _CHILD = textwrap.dedent("""
     import json, sys
-    from fastmap_cli.devices.usb.fake_backend import FakeUsbBus
+    from tests.fakes.usb_bus import FakeUsbBus
     from fastmap_cli.cli import main
     bus = FakeUsbBus()
     bus.add_board("sensor")
@@ -191,7 +192,8 @@ _CHILD = textwrap.dedent("""
                                               (signal.SIGINT, 130, "Ctrl-C")])
 def test_signals_stop_the_motors_and_keep_the_log(tmp_path, sig, code, word):
     out = tmp_path / "run.mcap"
-    proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(out)], stdout=subprocess.PIPE,
+    proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(out)], cwd=ROOT,  # the child imports tests.fakes
+                            stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         partial = tmp_path / "run.mcap.partial"
@@ -209,3 +211,22 @@ def test_signals_stop_the_motors_and_keep_the_log(tmp_path, sig, code, word):
     assert result["pots"] == list(STOP)
     assert "Traceback" not in stderr and word in stderr
     _intact(out, 0.5)
+
+
+@pytest.mark.parametrize("source", [["--course", "assault"], ["--sim", "corridor"]])
+def test_no_signal_handler_is_left_after_a_recording(bus, tmp_path, source):
+    signals = (signal.SIGTERM, signal.SIGHUP)
+    before = [signal.getsignal(s) for s in signals]
+    assert run(["record", "-o", str(tmp_path / "run.mcap"), *source, "--duration", "0.3", "-q"]) == 0
+    assert [signal.getsignal(s) for s in signals] == before
+
+
+def test_debug_shows_the_usb_byte_trace(bus, tmp_path, capsys):
+    out = tmp_path / "run.mcap"
+    assert run(["--debug", "record", "-o", str(out), "--course", "assault", "--duration", "0.2", "-q"]) == 0
+    err = capsys.readouterr().err
+    assert f"fastmap.usb: {THESIS_SENSOR_SERIAL} > 02 01" in err      # the IR request
+    assert f"fastmap.usb: {THESIS_SENSOR_SERIAL} < " in err           # and its reply
+    assert f"fastmap.usb: {THESIS_MOTOR_SERIAL} > 02" in err          # stop
+    assert run(["record", "-o", str(out), "--course", "assault", "--duration", "0.2", "-q"]) == 0
+    assert "fastmap.usb" not in capsys.readouterr().err

@@ -198,7 +198,8 @@ def run_record(output: Path, *, sensor_serial=None, motor_serial=None, course=No
             source = _RealTime(source)
     else:
         description = drive_course.robot if drive_course is not None else None
-        source = Robot.open(sensor_serial, motor_serial, description)
+        # This command owns SIGTERM/SIGHUP for both kinds of source (installed below).
+        source = Robot.open(sensor_serial, motor_serial, description, handle_signals=False)
         meta = _source_meta("robot", drive_course.name if drive_course else None, None, control,
                             sensor_board=source.sensor.serial, motor_board=source.motor.serial)
     if drive_course is not None and sim_course is None:

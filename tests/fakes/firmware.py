@@ -4,7 +4,7 @@
 on simulated hardware) into ``firmware/build/libfastmap_fw.so`` with gcc, only when a
 source is newer than the library. :class:`FirmwareBoard` is one simulated board: feed it
 USB bytes, advance time in 100 us ticks, set what its sensors see, read its replies and
-its potentiometer outputs. The fake USB backend (:mod:`.fake_backend`) puts these boards
+its potentiometer outputs. The fake USB bus (:mod:`.usb_bus`) puts these boards
 behind 0403:6001 devices.
 """
 

@@ -33,21 +33,20 @@ from typing import Callable, Iterator
 import numpy as np
 import usb.backend
 import usb.core
+import usb.util
+from pyftdi.ftdi import Ftdi
 
-from fastmap_cli.devices.usb.fake_firmware import FirmwareBoard
+from fastmap_cli.devices.boards import THESIS_MOTOR_SERIAL, THESIS_SENSOR_SERIAL
+from fastmap_cli.devices.usb.transport import FT245_PID, FTDI_VID
+from tests.fakes.firmware import FirmwareBoard
 
-FTDI_VID = 0x0403
-FT245_PID = 0x6001
+__all__ = ["THESIS_MOTOR_SERIAL", "THESIS_SENSOR_SERIAL", "FakeUsbBus", "FakeFtdiDevice", "ManualClock"]
+
 BCD_FT245BM = 0x0400
 PACKET = 64
 MODEM_STATUS = bytes((0x01, 0x60))  # CTS clear, TX holding and shift registers empty
 
-# Serial numbers of the thesis robot's boards (thesis appendix C.2, defs.h).
-THESIS_SENSOR_SERIAL = "DPCUMKY4"
-THESIS_MOTOR_SERIAL = "DPBQMCX1"
-
-_REQ_RESET, _REQ_POLL_MODEM_STATUS, _REQ_SET_LATENCY, _REQ_GET_LATENCY, _REQ_READ_PINS = 0x00, 0x05, 0x09, 0x0A, 0x0C
-_GET_DESCRIPTOR = 0x06
+_GET_DESCRIPTOR = 0x06  # USB standard request
 _LANGID_EN_US = 0x0409
 
 
@@ -202,26 +201,26 @@ class FakeFtdiDevice:
         with self._lock:
             self._check()
             self.sync()
-            if request == _REQ_RESET and value in (1, 2):   # purge a FIFO
+            if request == Ftdi.SIO_REQ_RESET and value in (1, 2):   # purge a FIFO
                 self._out.clear()
                 self._echo.clear()
-            elif request == _REQ_SET_LATENCY:
+            elif request == Ftdi.SIO_REQ_SET_LATENCY_TIMER:
                 self.latency_timer_ms = value & 0xFF
-            elif request == _REQ_GET_LATENCY:
+            elif request == Ftdi.SIO_REQ_GET_LATENCY_TIMER:
                 return bytes((self.latency_timer_ms,))[:length]
-            elif request == _REQ_POLL_MODEM_STATUS:
+            elif request == Ftdi.SIO_REQ_POLL_MODEM_STATUS:
                 return MODEM_STATUS[:length]
-            elif request == _REQ_READ_PINS:
+            elif request == Ftdi.SIO_REQ_READ_PINS:
                 return b"\x00"[:length]
             return b""
 
     def string_descriptor(self, index: int) -> bytes:
         if index == 0:
-            return bytes((4, 3)) + _LANGID_EN_US.to_bytes(2, "little")
+            return bytes((4, usb.util.DESC_TYPE_STRING)) + _LANGID_EN_US.to_bytes(2, "little")
         if index >= len(self.strings):
             return b""
         text = self.strings[index].encode("utf-16-le")
-        return bytes((2 + len(text), 3)) + text
+        return bytes((2 + len(text), usb.util.DESC_TYPE_STRING)) + text
 
 
 class _Handle:
@@ -294,7 +293,7 @@ class FakeBackend(usb.backend.IBackend):
     def ctrl_transfer(self, dev_handle, bmRequestType, bRequest, wValue, wIndex, data, timeout):
         dev = dev_handle.device
         kind = (bmRequestType >> 5) & 3
-        if kind == 0 and bRequest == _GET_DESCRIPTOR and (wValue >> 8) == 3:  # string descriptor
+        if kind == 0 and bRequest == _GET_DESCRIPTOR and (wValue >> 8) == usb.util.DESC_TYPE_STRING:
             dev._check()
             buf = dev.string_descriptor(wValue & 0xFF)[: len(data)]
             data[: len(buf)] = array("B", buf)

@@ -1,4 +1,4 @@
-"""USB access to the DLP-245PB boards (pyftdi over pyusb) and a fake backend for tests.
+"""USB access to the DLP-245PB boards (pyftdi over pyusb).
 
 :mod:`.transport` is what the driver uses; :mod:`.fake_backend` and :mod:`.fake_firmware`
 put the host build of the real firmware behind fake 0403:6001 devices.

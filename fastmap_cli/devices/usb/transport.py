@@ -3,11 +3,15 @@
 pyftdi does the FTDI framing (modem status bytes, latency timer, purges); this module only
 finds devices, opens one by serial number, and turns pyftdi/pyusb failures into
 :class:`TransportError` (with ``unplugged`` set when the device has gone away).
+
+The ``fastmap.usb`` logger traces every byte at DEBUG level (``fastmap --debug`` shows it):
+``SERIAL > 02 01`` for a request, ``SERIAL < 96 00 ...`` for what came back.
 """
 
 from __future__ import annotations
 
 import errno
+import logging
 import time
 from dataclasses import dataclass
 
@@ -15,6 +19,8 @@ FTDI_VID = 0x0403
 FT245_PID = 0x6001
 LATENCY_MS = 1  # FT245BM latency timer: short replies reach the laptop after at most 1 ms
 POLL_S = 0.0005  # pause between two empty reads while waiting for a reply
+
+log = logging.getLogger("fastmap.usb")
 
 
 class TransportError(Exception):
@@ -83,7 +89,12 @@ class FtdiTransport:
             raise _error(f"opening {serial}", exc) from None
         self._open = True
 
+    def _trace(self, arrow: str, data: bytes, note: str = "") -> None:
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("%s %s %s%s", self.serial, arrow, data.hex(" ") if data else "nothing", note)
+
     def write(self, data: bytes) -> None:
+        self._trace(">", data)
         try:
             n = self._ftdi.write_data(bytes(data))
         except Exception as exc:  # noqa: BLE001
@@ -94,9 +105,12 @@ class FtdiTransport:
     def read_available(self) -> bytes:
         """Whatever the board has sent so far (may be empty); never waits."""
         try:
-            return bytes(self._ftdi.read_data(4096))
+            data = bytes(self._ftdi.read_data(4096))
         except Exception as exc:  # noqa: BLE001
             raise _error("reading", exc) from None
+        if data:
+            self._trace("<", data, " (stale)")
+        return data
 
     def read(self, n: int, timeout_s: float) -> bytes:
         """Up to ``n`` bytes, waiting at most ``timeout_s`` for them (short on time-out)."""
@@ -108,6 +122,7 @@ class FtdiTransport:
             except Exception as exc:  # noqa: BLE001
                 raise _error("reading", exc) from None
             if len(got) >= n or time.monotonic() >= deadline:
+                self._trace("<", bytes(got), "" if len(got) >= n else f" ({len(got)} of {n} bytes: time-out)")
                 return bytes(got)
             time.sleep(POLL_S)
 
