@@ -3,11 +3,38 @@
 Body velocity is ``(vx, vy, omega)`` in the robot frame (m/s, m/s, rad/s; x forward, y
 left). Wheel i sits at angle ``a_i`` around the centre at ``base_radius`` L and drives along
 the tangent, so its rim speed is ``-sin(a_i) vx + cos(a_i) vy + L omega``.
+
+Angles: :func:`wrap_angle` (floats and arrays) and its numba twin ``wrap_angle_nb`` (for
+njit kernels; numba is imported only when a kernel asks for it) are the one place angles are
+wrapped to [-pi, pi).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def wrap_angle(a):
+    """Angle ``a`` (rad) in [-pi, pi): a float for a number, an array for an array."""
+    if np.ndim(a) == 0:
+        return _wrap(float(a))
+    return (np.asarray(a, np.float64) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def __getattr__(name: str):
+    if name == "wrap_angle_nb":  # compiled on first use, so that importing this module stays light
+        from numba import njit
+
+        twin = njit(cache=True)(_wrap)
+        globals()["wrap_angle_nb"] = twin
+        return twin
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def wheel_matrix(description: dict) -> np.ndarray:
@@ -54,8 +81,4 @@ def integrate_pose(pose, velocity, dt: float) -> np.ndarray:
         dx = (vx * s - vy * (1.0 - c)) / om
         dy = (vx * (1.0 - c) + vy * s) / om
     ct, st = np.cos(th), np.sin(th)
-    return np.array([x + ct * dx - st * dy, y + st * dx + ct * dy, _wrap(th + om * dt)])
-
-
-def _wrap(a: float) -> float:
-    return float((a + np.pi) % (2.0 * np.pi) - np.pi)
+    return np.array([x + ct * dx - st * dy, y + st * dx + ct * dy, wrap_angle(th + om * dt)])

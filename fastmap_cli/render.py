@@ -14,14 +14,13 @@ image pixels, so callers and tests can find a given cell in the picture.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from fastmap_cli import atomic
 from fastmap_cli.errors import UserError
 
 # Colours (RGB). Occupancy is grey (white free, black occupied); the others are chosen to
@@ -257,7 +256,8 @@ def render_map_png(
             x += w
         ly += line_h
 
-    _save_atomic(img, out)
+    with atomic.replacing(out) as tmp:
+        img.save(tmp, format="PNG", optimize=False)
     return info
 
 
@@ -349,19 +349,3 @@ def _draw_overlays(draw, info: RenderInfo, trajs, segs, parts) -> None:
             c, r = float(cols[ok][0]), float(rows[ok][0])
             draw.ellipse([c - 3, r - 3, c + 3, r + 3], outline=colour, width=1)
 
-
-def _save_atomic(img: Image.Image, out: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            img.save(fh, format="PNG", optimize=False)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, out)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise

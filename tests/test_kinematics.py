@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from fastmap_cli.kinematics import body_velocity_to_pots, integrate_pose, pots_to_body_velocity, pots_to_wheel_speeds
+from fastmap_cli import kinematics
+from fastmap_cli.kinematics import (
+    body_velocity_to_pots,
+    integrate_pose,
+    pots_to_body_velocity,
+    pots_to_wheel_speeds,
+    wrap_angle,
+)
 from fastmap_cli.robot_description import alternative_robot, sensors_of_kind, thesis_robot
 
 
@@ -63,3 +70,15 @@ def test_thesis_robot_sensors():
         assert math.atan2(math.sin(diff), math.cos(diff)) == pytest.approx(0.0, abs=1e-5)
     assert d["wheels"]["diameter"] == 0.16
     assert len(sensors_of_kind(alternative_robot(), "ir")) == 4
+
+
+def test_wrap_angle_one_formula_for_floats_arrays_and_kernels():
+    a = np.random.default_rng(3).uniform(-20.0, 20.0, 200)
+    a[:4] = (math.pi, -math.pi, 0.0, 3 * math.pi)
+    wrapped = wrap_angle(a)
+    assert np.all((wrapped >= -math.pi) & (wrapped < math.pi))
+    assert np.allclose(np.sin(wrapped), np.sin(a)) and np.allclose(np.cos(wrapped), np.cos(a))
+    scalars = [wrap_angle(float(x)) for x in a]
+    assert all(type(w) is float for w in scalars)
+    twin = kinematics.wrap_angle_nb
+    assert np.array_equal(scalars, wrapped) and np.array_equal([twin(float(x)) for x in a], wrapped)

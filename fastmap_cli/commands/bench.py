@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
 import click
 
 from fastmap_cli.errors import UserError
+from fastmap_cli.jsonfile import write_json
 
 
 def _numbers(option: str, text: str, kind):
@@ -60,6 +59,4 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
                      readings=readings)
     click.echo(format_table(rows))
     if json_path:
-        tmp = Path(str(json_path) + ".partial")
-        tmp.write_text(json.dumps(rows, indent=2) + "\n")
-        os.replace(tmp, json_path)
+        write_json(json_path, rows, indent=2)

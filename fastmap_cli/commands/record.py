@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import collections
 import os
-import sys
 import time
 from pathlib import Path
 
 import click
 
+from fastmap_cli import atomic, progress
 from fastmap_cli.errors import UserError
 
 EPILOG = """\b
@@ -105,12 +105,8 @@ class StatusLine:
 
     def __init__(self, watched: _Watched, stream=None, min_interval_s: float = 0.25):
         self.watched = watched
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = getattr(self.stream, "isatty", lambda: False)()
-        self.interval = min_interval_s if self.tty else 5.0
+        self.line = progress.StatusLine(stream, every_s=min_interval_s)
         self._ticks: collections.deque[float] = collections.deque(maxlen=21)
-        self._last_print = -1e9
-        self.printed = False
 
     def rate(self) -> float:
         if len(self._ticks) < 2 or self._ticks[-1] <= self._ticks[0]:
@@ -118,22 +114,16 @@ class StatusLine:
         return (len(self._ticks) - 1) / (self._ticks[-1] - self._ticks[0])
 
     def update(self, t: float, result) -> None:
-        now = time.monotonic()
-        self._ticks.append(now)
-        if now - self._last_print < self.interval:
+        self._ticks.append(time.monotonic())
+        if not self.line.due():
             return
-        self._last_print = now
         w = self.watched
         fmt = lambda v: " ".join(str(x) for x in v) if v is not None else "-"  # noqa: E731
-        line = f"t={t:7.1f} s  {self.rate():6.1f} ticks/s  ir [{fmt(w.ir)}]  us [{fmt(w.us)}]  pots [{fmt(w.pots)}]"
-        self.stream.write(("\r" + line + "\x1b[K") if self.tty else line + "\n")
-        self.stream.flush()
-        self.printed = True
+        self.line.show(f"t={t:7.1f} s  {self.rate():6.1f} ticks/s  "
+                       f"ir [{fmt(w.ir)}]  us [{fmt(w.us)}]  pots [{fmt(w.pots)}]")
 
     def done(self) -> None:
-        if self.printed and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.line.end()
 
 
 def _source_meta(kind: str, course_name, seed, control: str, **extra) -> dict:
@@ -172,7 +162,8 @@ def run_record(output: Path, *, sensor_serial=None, motor_serial=None, course=No
     sim_course = load_course(sim) if sim else None
     use_keys = keys or (drive_course is None and sim_course is None)
     if use_keys and not TerminalKeys.available():
-        raise UserError("arrow keys", "standard input is not a terminal: use --course COURSE.yaml to drive along waypoints")
+        raise UserError("arrow keys",
+                        "standard input is not a terminal: use --course COURSE.yaml to drive along waypoints")
 
     # the controller
     if drive_course is not None:
@@ -205,7 +196,7 @@ def run_record(output: Path, *, sensor_serial=None, motor_serial=None, course=No
     if drive_course is not None and sim_course is None:
         attachments["course.yaml"] = drive_course.raw_text
 
-    partial = output.with_name(output.name + ".partial")
+    partial = atomic.partial_path(output)
     watched = _Watched(source)
     status = StatusLine(watched)
     saved_signals = install_exit_signals()

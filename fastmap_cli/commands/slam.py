@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import sys
-import time
 from pathlib import Path
 
 import click
 
+from fastmap_cli.progress import StatusLine
 from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, run_sweep_command, single_params, sweep_options
 
 
@@ -49,8 +48,8 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
                           progress=not quiet)
         return
 
-    from fastmap_cli.slam.run import run_slam
     from fastmap_cli.slam.flat_params import params_from_flat
+    from fastmap_cli.slam.run import run_slam
 
     params = params_from_flat({**single_params(grid), "seed": seed})
     metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line())
@@ -58,18 +57,13 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
 
 
 def _progress_line():
-    """A progress callback printing iterations done and seconds per iteration on stderr."""
-    tty = sys.stderr.isatty()
-    last = [0.0]
+    """A progress callback showing iterations done and seconds per iteration on stderr."""
+    line = StatusLine()
 
     def progress(done: int, total: int, seconds_per_iteration: float) -> None:
-        now = time.monotonic()
-        if not tty and done < total and now - last[0] < 5.0:
-            return
-        last[0] = now
-        end = "\n" if (done >= total or not tty) else "\r"
-        click.echo(f"slam: iteration {done}/{total}, {seconds_per_iteration:.3f} s/iteration", err=True, nl=False)
-        click.echo(end, err=True, nl=False)
+        line.update(f"slam: iteration {done}/{total}, {seconds_per_iteration:.3f} s/iteration", force=done >= total)
+        if done >= total:
+            line.end()
 
     return progress
 
@@ -78,7 +72,8 @@ def _summary(metrics: dict, output: Path) -> None:
     parts = [f"{metrics.get('iterations', '?')} iterations",
              f"{metrics.get('seconds_per_iteration_mean', float('nan')):.3f} s/iteration"]
     if metrics.get("ate_m") is not None:
-        parts.append(f"ATE {metrics['ate_m']:.3f} m (dead reckoning {metrics.get('dead_reckoning_ate_m', float('nan')):.3f} m)")
+        dr = metrics.get("dead_reckoning_ate_m", float("nan"))
+        parts.append(f"ATE {metrics['ate_m']:.3f} m (dead reckoning {dr:.3f} m)")
     if metrics.get("map_f1") is not None:
         parts.append(f"map F1 {metrics['map_f1']:.2f}")
     if metrics.get("scan_consistency") is not None:

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from fastmap_cli.kinematics import integrate_pose
+from fastmap_cli.kinematics import integrate_pose, wrap_angle
 
 
 class DeadReckoning:
@@ -78,7 +78,7 @@ class GoToTarget:
         v = min(self.speed, dist / self.motion_tick)
         wx, wy = v * dx / dist, v * dy / dist
         c, s = math.cos(th), math.sin(th)
-        err = (self.heading - th + math.pi) % (2.0 * math.pi) - math.pi
+        err = wrap_angle(self.heading - th)
         omega = max(-self.max_omega, min(self.max_omega, self.k_heading * err))
         return (c * wx + s * wy, -s * wx + c * wy, omega)
 

@@ -34,10 +34,9 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from fastmap_cli import __version__
+from fastmap_cli import __version__, atomic
 from fastmap_cli.errors import UserError
-from fastmap_cli.log import LogWriter, seconds_to_ns
-from fastmap_cli.log import foxglove
+from fastmap_cli.log import LogWriter, foxglove, seconds_to_ns
 
 N_BEAMS = 181
 START_ANGLE = -math.pi / 2  # rad, first beam (r1), to the robot's right
@@ -300,13 +299,14 @@ def write_raw_log(
     ``out_path`` is left as it was. ``progress(done, total)`` is called now and then.
     """
     out_path = Path(out_path)
-    tmp = out_path.with_name(out_path.name + ".partial")
-    metadata = {"robot": laser_robot(max_range, log.ranges.shape[1]), "source": source_metadata(file_name, log, max_range)}
+    metadata = {"robot": laser_robot(max_range, log.ranges.shape[1]),
+                "source": source_metadata(file_name, log, max_range)}
     n = len(log)
     try:
         # No timed flushes: the temp file is thrown away on failure anyway, and this way the
         # chunking, hence the bytes, depend only on the input.
-        with LogWriter(tmp, metadata=metadata, flush_interval_s=math.inf) as writer:
+        with (atomic.replacing(out_path, atomic.partial_path(out_path)) as tmp,
+              LogWriter(tmp, metadata=metadata, flush_interval_s=math.inf) as writer):
             for k in range(n):
                 t = k * SCAN_PERIOD
                 t_ns = seconds_to_ns(t)
@@ -314,12 +314,8 @@ def write_raw_log(
                 writer.write(SCAN_TOPIC, t_ns, scan_message(t_ns, log.ranges[k]))
                 if progress is not None and (k + 1) % 500 == 0:
                     progress(k + 1, n)
-        os.replace(tmp, out_path)
     except OSError as exc:
         raise UserError(out_path, f"cannot write: {exc.strerror or exc}") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     if progress is not None:
         progress(n, n)
 

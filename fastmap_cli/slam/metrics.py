@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from fastmap_cli.course import changes_between, sample_segments  # noqa: F401  (changes_between: used as metrics.changes_between)
+from fastmap_cli.kinematics import wrap_angle
 from fastmap_cli.slam.dpmap import GridGeometry
 
 
@@ -55,7 +56,7 @@ def ate(est: np.ndarray, truth: np.ndarray) -> float:
 
 def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """(position error m, absolute heading error rad) between two poses."""
-    dth = (a[2] - b[2] + math.pi) % (2 * math.pi) - math.pi
+    dth = wrap_angle(a[2] - b[2])
     return float(math.hypot(a[0] - b[0], a[1] - b[1])), float(abs(dth))
 
 
@@ -135,7 +136,8 @@ def object_outline(obj, geo: GridGeometry) -> np.ndarray:
 
 
 def changed_object_report(changes, occ: np.ndarray, truth_outline: np.ndarray, geo: GridGeometry,
-                          threshold: float = 0.5, erased_share: float = 0.5, detected_share: float = 0.25) -> list[dict]:
+                          threshold: float = 0.5, erased_share: float = 0.5,
+                          detected_share: float = 0.25) -> list[dict]:
     """One dict per changed object: erased at its prior place / detected at its true one."""
     pred = np.nan_to_num(occ, nan=0.0) >= threshold
     pred_tol = dilate(pred)

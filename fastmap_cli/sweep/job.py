@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from fastmap_cli.errors import UserError
+from fastmap_cli.jsonfile import dumps, jsonable, write_json
 
 DONE = "done.json"
 FAILED = "failed.json"
@@ -57,7 +58,7 @@ def execute_job(job_fn: JobFn | None, job: dict[str, Any], outdir: str) -> dict[
     jobdir = Path(outdir) / job["job_id"]
     _fresh_dir(jobdir)
     worker = f"{socket.gethostname()}:{os.getpid()}"
-    write_json_atomic(jobdir / RUNNING, {"job_id": job["job_id"], "pid": os.getpid(), "host": socket.gethostname(),
+    write_json(jobdir / RUNNING, {"job_id": job["job_id"], "pid": os.getpid(), "host": socket.gethostname(),
                                          "started_unix": time.time()})
     base = {**job, "worker": worker}
     reset_peak_memory()
@@ -68,15 +69,15 @@ def execute_job(job_fn: JobFn | None, job: dict[str, Any], outdir: str) -> dict[
         metrics = _jsonable_metrics(metrics)
     except Exception as exc:  # noqa: BLE001 - any failure of one job is recorded, the sweep goes on
         seconds = time.perf_counter() - t0
-        record = {**base, "status": "failed", "metrics": {}, "seconds": seconds,
-                  "peak_memory_mb": peak_memory_mb(), "error": error_line(exc)}
-        write_json_atomic(jobdir / FAILED, {**record, "traceback": traceback.format_exc()})
+        record = jsonable({**base, "status": "failed", "metrics": {}, "seconds": seconds,
+                           "peak_memory_mb": peak_memory_mb(), "error": error_line(exc)})
+        write_json(jobdir / FAILED, {**record, "traceback": traceback.format_exc()})
         _unlink(jobdir / RUNNING)
         return record
-    record = {**base, "status": "done", "metrics": metrics, "seconds": seconds,
-              "peak_memory_mb": peak_memory_mb(), "error": ""}
+    record = jsonable({**base, "status": "done", "metrics": metrics, "seconds": seconds,
+                       "peak_memory_mb": peak_memory_mb(), "error": ""})  # as done.json holds it
     _unlink(jobdir / RUNNING)
-    write_json_atomic(jobdir / DONE, record)  # last: its presence means the folder is complete
+    write_json(jobdir / DONE, record)  # last: its presence means the folder is complete
     return record
 
 
@@ -88,7 +89,7 @@ def read_done(jobdir: Path, job: dict[str, Any]) -> dict[str, Any] | None:
         return None
     if not isinstance(record, dict) or record.get("status") != "done":
         return None
-    if record.get("job_id") != job["job_id"] or record.get("params") != job["params"] or record.get("log") != job["log"]:
+    if any(record.get(k) != job[k] for k in ("job_id", "params", "log")):
         return None
     return record
 
@@ -101,14 +102,6 @@ def error_line(exc: BaseException) -> str:
         msg = " ".join(str(exc).split())
         text = f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
     return text[:500]
-
-
-def write_json_atomic(path: Path, value: Any) -> None:
-    """Write JSON to a temporary name in the same folder, then rename over ``path``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(value, indent=1, sort_keys=False, allow_nan=True) + "\n")
-    os.replace(tmp, path)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -160,16 +153,11 @@ def _unlink(path: Path) -> None:
 
 
 def _jsonable_metrics(metrics: Any) -> dict[str, Any]:
+    """The metrics as ``done.json`` holds them (NaN -> None); TypeError for a value JSON has no form for."""
     if metrics is None:
         return {}
     if not isinstance(metrics, dict):
         raise TypeError(f"the job returned {type(metrics).__name__}, expected a dict of metrics")
-    return json.loads(json.dumps(metrics, default=_json_default))
-
-
-def _json_default(value: Any) -> Any:
-    if hasattr(value, "tolist"):  # numpy scalars and arrays
-        return value.tolist()
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    raise TypeError(f"metric value {value!r} is not JSON")
+    value = jsonable(metrics)
+    dumps(value)
+    return value

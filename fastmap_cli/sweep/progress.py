@@ -6,10 +6,10 @@ line is printed per finished job, so a log file stays readable.
 
 from __future__ import annotations
 
-import sys
-import time
 from dataclasses import dataclass
 from typing import TextIO
+
+from fastmap_cli.progress import StatusLine
 
 
 @dataclass(frozen=True)
@@ -54,39 +54,22 @@ class ProgressBar:
     """Callable progress sink for :func:`fastmap_cli.sweep.runner.run_sweep`."""
 
     def __init__(self, stream: TextIO | None = None, width: int = 28, min_interval: float = 0.25):
-        self.stream = stream or sys.stderr
+        self.line = StatusLine(stream, every_s=min_interval, log_every_s=None)
         self.width = width
-        self.min_interval = min_interval
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self._last_draw = 0.0
-        self._drawn = False
 
     def message(self, text: str) -> None:
         """A line above the bar (e.g. which backend runs the jobs)."""
-        if self.tty and self._drawn:
-            self.stream.write("\r\x1b[2K")
-        self.stream.write(text + "\n")
-        self.stream.flush()
-        self._drawn = False
+        self.line.message(text)
 
     def __call__(self, p: SweepProgress) -> None:
-        line = self.render(p)
-        if self.tty:
-            now = time.monotonic()
-            if p.last_job or p.finished == p.total or now - self._last_draw >= self.min_interval:
-                self.stream.write("\r\x1b[2K" + line)
-                self.stream.flush()
-                self._last_draw = now
-                self._drawn = True
+        text = self.render(p)
+        if self.line.tty:
+            self.line.update(text, force=bool(p.last_job) or p.finished == p.total)
         elif p.last_job:
-            self.stream.write(f"{line}  {p.last_job}: {p.last_status}\n")
-            self.stream.flush()
+            self.line.show(f"{text}  {p.last_job}: {p.last_status}")
 
     def close(self) -> None:
-        if self.tty and self._drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-        self._drawn = False
+        self.line.end()
 
     def render(self, p: SweepProgress) -> str:
         frac = p.finished / p.total if p.total else 1.0

@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 from typing import Any, Sequence
 
+from fastmap_cli import atomic
 from fastmap_cli.errors import UserError
 from fastmap_cli.sweep.summary import iter_numeric
 
@@ -55,7 +56,8 @@ def default_columns(columns: Sequence[str], rows: Sequence[dict[str, Any]], swee
     of them if none of :data:`TABLE_METRICS` is there), the sort column, seconds, peak memory
     and the error (if any job failed); not fixed parameters, ids or paths."""
     params_end = columns.index("seed") if "seed" in columns else 3
-    metrics = [c for c in columns[params_end + 1:] if c not in ("seconds", "peak_memory_mb", "worker", "log_path", "error")]
+    metrics = [c for c in columns[params_end + 1:]
+               if c not in ("seconds", "peak_memory_mb", "worker", "log_path", "error")]
     main = [c for c in TABLE_METRICS if c in metrics]
     metrics = main or metrics
     if sort_key and sort_key not in metrics and sort_key in columns:
@@ -147,10 +149,11 @@ def plot_sweep(rows: Sequence[dict[str, Any]], sweep: dict[str, Any], path: str 
         if plotted and group_by:
             ax.legend(fontsize=8)
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with atomic.replacing(path) as tmp:
+            fig.savefig(tmp, dpi=110, format="png")
+    finally:
+        plt.close(fig)
     return path
 
 

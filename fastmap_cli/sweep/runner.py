@@ -18,8 +18,9 @@ from typing import Any, Callable, Sequence
 
 from fastmap_cli import __version__
 from fastmap_cli.errors import UserError
+from fastmap_cli.jsonfile import write_json
 from fastmap_cli.sweep.backends import make_backend
-from fastmap_cli.sweep.job import FAILED, JobFn, error_line, execute_job, read_done, write_json_atomic
+from fastmap_cli.sweep.job import FAILED, JobFn, error_line, execute_job, read_done
 from fastmap_cli.sweep.progress import ProgressBar, SweepProgress
 from fastmap_cli.sweep.spec import Job, SweepGrid, expand_jobs
 from fastmap_cli.sweep.summary import build_rows, write_summary
@@ -171,7 +172,7 @@ def _outcome(backend, fut, job: Job, outdir: Path) -> dict[str, Any]:
         jobdir = outdir / job.job_id
         jobdir.mkdir(parents=True, exist_ok=True)
         (jobdir / "running.json").unlink(missing_ok=True)
-        write_json_atomic(jobdir / FAILED, record)
+        write_json(jobdir / FAILED, record)
     except OSError:
         pass  # the summary still records the failure
     return record

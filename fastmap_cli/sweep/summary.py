@@ -20,7 +20,9 @@ import os
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
+from fastmap_cli import atomic
 from fastmap_cli.errors import UserError
+from fastmap_cli.jsonfile import write_json
 from fastmap_cli.sweep.spec import Job, SweepGrid
 
 SUMMARY_CSV = "summary.csv"
@@ -101,10 +103,8 @@ def write_summary(outdir: str | os.PathLike, columns: list[str], rows: list[dict
     w.writerow(columns)
     for row in rows:
         w.writerow([_csv_cell(row.get(c)) for c in columns])
-    _write_atomic(csv_path, buf.getvalue())
-    doc = {"format": FORMAT, "version": VERSION, "sweep": sweep, "columns": columns,
-           "rows": [_strict(row) for row in rows]}
-    _write_atomic(json_path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    atomic.write_text(csv_path, buf.getvalue())
+    write_json(json_path, {"format": FORMAT, "version": VERSION, "sweep": sweep, "columns": columns, "rows": rows})
     return csv_path, json_path
 
 
@@ -114,7 +114,8 @@ def read_summary(path: str | os.PathLike) -> tuple[list[str], list[dict[str, Any
     if path.is_dir():
         path = path / SUMMARY_JSON
     if not path.exists():
-        raise UserError(path, "no such file (is this a sweep folder? `fastmap slam ... -o DIR` writes DIR/summary.json)")
+        raise UserError(path, "no such file (is this a sweep folder? "
+                              "`fastmap slam ... -o DIR` writes DIR/summary.json)")
     try:
         doc = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
@@ -136,23 +137,6 @@ def _csv_cell(v: Any) -> str:
     if isinstance(v, (list, tuple, dict)):
         return json.dumps(v, separators=(",", ":"))
     return str(v)
-
-
-def _strict(v: Any) -> Any:
-    """JSON has no NaN or infinity: they become null."""
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _strict(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_strict(x) for x in v]
-    return v
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def iter_numeric(rows: Iterable[dict[str, Any]], key: str) -> list[float | None]:

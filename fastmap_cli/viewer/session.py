@@ -11,6 +11,7 @@ import sys
 import uuid
 from pathlib import Path
 
+from fastmap_cli import atomic
 from fastmap_cli.errors import UserError
 from fastmap_cli.viewer.build import ViewReport, build_recording, check_particle, send_layout
 from fastmap_cli.viewer.inputs import load_inputs
@@ -42,19 +43,16 @@ def save_rrd(inputs, out: Path, *, particle=None, progress=None) -> ViewReport:
     """Write the recording to ``out`` (.rrd), atomically."""
     import rerun as rr
 
-    tmp = out.with_name(f".{out.stem}.partial.rrd")
     rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
     try:
-        rec.save(tmp)
-        report = build_recording(rec, inputs, particle=particle, progress=progress)
-        send_layout(rec, report)
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, out)
+        with atomic.replacing(out) as tmp:
+            rec.save(tmp)
+            report = build_recording(rec, inputs, particle=particle, progress=progress)
+            send_layout(rec, report)
+            rec.flush()
+            rec.disconnect()
     finally:
         del rec
-        if tmp.exists():
-            tmp.unlink()
     return report
 
 
@@ -112,7 +110,7 @@ def run_view(files, *, save=None, particle=None, png=None, echo=None) -> ViewRep
 def _report(report: ViewReport, n_said: int, echo, done: str) -> None:
     for note in report.notes[n_said:]:  # the first n_said were printed already
         echo(f"note: {note}")
-    for label, counts in report.beam_counts.items():
+    for counts in report.beam_counts.values():
         for kind, c in counts.items():
             echo(f"{kind} beams: {c['used']} used, {c['dropped']} dropped, {c['time-out']} time-out")
     echo(f"{done}: {len(report.entities)} entities")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fastmap_cli.kinematics import integrate_pose, pots_to_body_velocity
+from fastmap_cli.kinematics import integrate_pose, pots_to_body_velocity, wrap_angle
 from fastmap_cli.render import PARTICLE_RGB, TRAJECTORY_RGB
 
 TRACK_RGB = dict(TRAJECTORY_RGB, odometry=(0, 160, 200))
@@ -29,7 +29,7 @@ def poses_at(track: np.ndarray, t) -> np.ndarray:
     x = np.interp(t, track[:, 0], track[:, 1])
     y = np.interp(t, track[:, 0], track[:, 2])
     th = np.interp(t, track[:, 0], np.unwrap(track[:, 3]))
-    th = (th + np.pi) % (2.0 * np.pi) - np.pi
+    th = wrap_angle(th)
     return np.stack([x, y, th], axis=-1).reshape(shape + (3,))
 
 

@@ -14,10 +14,10 @@ import ctypes
 import os
 import shutil
 import subprocess
-import tempfile
 import threading
 from pathlib import Path
 
+from fastmap_cli import atomic
 from fastmap_cli.paths import ROOT
 
 FIRMWARE_DIR = ROOT / "firmware"
@@ -60,14 +60,11 @@ def build_firmware(out_dir: str | os.PathLike | None = None, *, force: bool = Fa
     if not cc:
         raise FirmwareBuildError("no C compiler (gcc) found to build the host firmware")
     out.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=LIB_NAME + ".", dir=out)
-    os.close(fd)
-    cmd = [cc, *CFLAGS, "-o", tmp, *(str(FIRMWARE_DIR / s) for s in SOURCES)]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        raise FirmwareBuildError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
-    os.replace(tmp, lib)  # atomic: a concurrent loader sees the old or the new library
+    with atomic.replacing(lib) as tmp:  # a concurrent loader sees the old or the new library
+        cmd = [cc, *CFLAGS, "-o", str(tmp), *(str(FIRMWARE_DIR / s) for s in SOURCES)]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise FirmwareBuildError(f"{' '.join(cmd)} failed:\n{proc.stderr}")
     return lib
 
 
@@ -77,23 +74,24 @@ def load_firmware() -> ctypes.CDLL:
     with _lock:
         if _lib is None:
             lib = ctypes.CDLL(str(build_firmware()))
-            P, U8P, I, U32, U64 = ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_int, ctypes.c_uint32, ctypes.c_uint64
+            P, U8P, INT = ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_int
+            U32, U64 = ctypes.c_uint32, ctypes.c_uint64
             sigs = {
-                "fw_create": (P, [I, I]),
+                "fw_create": (P, [INT, INT]),
                 "fw_boot": (None, [P]),
                 "fw_destroy": (None, [P]),
-                "fw_kind": (I, [P]),
+                "fw_kind": (INT, [P]),
                 "fw_run": (None, [P, U32]),
                 "fw_now_ticks": (U64, [P]),
-                "fw_usb_write": (I, [P, U8P, I]),
-                "fw_usb_read": (I, [P, U8P, I]),
-                "fw_usb_pending": (I, [P]),
+                "fw_usb_write": (INT, [P, U8P, INT]),
+                "fw_usb_read": (INT, [P, U8P, INT]),
+                "fw_usb_pending": (INT, [P]),
                 "fw_tx_overflow": (U32, [P]),
-                "fw_set_adc": (None, [P, I, I]),
-                "fw_set_echo_us": (None, [P, I, I]),
-                "fw_trigger_count": (U32, [P, I]),
-                "fw_trigger_log": (I, [P, U8P, ctypes.POINTER(ctypes.c_uint64), I]),
-                "fw_pot": (I, [P, I]),
+                "fw_set_adc": (None, [P, INT, INT]),
+                "fw_set_echo_us": (None, [P, INT, INT]),
+                "fw_trigger_count": (U32, [P, INT]),
+                "fw_trigger_log": (INT, [P, U8P, ctypes.POINTER(ctypes.c_uint64), INT]),
+                "fw_pot": (INT, [P, INT]),
                 "fw_pot_latches": (U32, [P]),
             }
             for name, (res, args) in sigs.items():

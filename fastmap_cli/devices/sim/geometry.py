@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 _EPS = 1e-12
@@ -102,11 +103,6 @@ def disc_hits(px, py, radius, segs):
     return False
 
 
-@njit(cache=True)
-def wrap_angle(a):
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 # ---------------------------------------------------------------------------- object groups
 # ``groups`` (G, 6) float64: per object [first_segment, end_segment, cx, cy, r, orientation]:
 # the segments first..end-1 form the object, the disc (cx, cy, r) bounds it and orientation
@@ -114,10 +110,8 @@ def wrap_angle(a):
 # the robot is never inside an object) and 0 for an open one.
 
 
-def build_groups(objects) -> "np.ndarray":
+def build_groups(objects) -> np.ndarray:
     """The groups array for course objects in ``Course.segments`` order."""
-    import numpy as np
-
     rows = []
     start = 0
     for obj in objects:

@@ -11,8 +11,9 @@ import math
 from numba import njit
 
 from fastmap_cli.devices.sim import params as P
-from fastmap_cli.devices.sim.geometry import disc_hits, wrap_angle
+from fastmap_cli.devices.sim.geometry import disc_hits
 from fastmap_cli.devices.sim.rng import normal
+from fastmap_cli.kinematics import wrap_angle_nb
 
 
 @njit(cache=True)
@@ -47,7 +48,7 @@ def integrate(x, y, th, vx, vy, om, dt):
         dy = (vx * (1.0 - c) + vy * s) / om
     ct = math.cos(th)
     st = math.sin(th)
-    return x + ct * dx - st * dy, y + st * dx + ct * dy, wrap_angle(th + om * dt)
+    return x + ct * dx - st * dy, y + st * dx + ct * dy, wrap_angle_nb(th + om * dt)
 
 
 @njit(cache=True)

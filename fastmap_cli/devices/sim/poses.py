@@ -7,11 +7,10 @@ rows 1..H hold ``[t, x, y, theta]`` (s, m, m, rad). The IR model samples the pos
 
 from __future__ import annotations
 
-
 import numpy as np
 from numba import njit
 
-from fastmap_cli.devices.sim.geometry import wrap_angle
+from fastmap_cli.kinematics import wrap_angle_nb
 
 
 def new_history(capacity: int = 128) -> np.ndarray:
@@ -49,9 +48,9 @@ def pose_at(hist, t):
             t0 = hist[r, 0]
             t1 = hist[later, 0]
             f = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
-            dth = wrap_angle(hist[later, 3] - hist[r, 3])
+            dth = wrap_angle_nb(hist[later, 3] - hist[r, 3])
             return (hist[r, 1] + f * (hist[later, 1] - hist[r, 1]),
                     hist[r, 2] + f * (hist[later, 2] - hist[r, 2]),
-                    wrap_angle(hist[r, 3] + f * dth))
+                    wrap_angle_nb(hist[r, 3] + f * dth))
         later = r
     return hist[later, 1], hist[later, 2], hist[later, 3]

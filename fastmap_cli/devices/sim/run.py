@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from fastmap_cli import __version__
+from fastmap_cli import __version__, atomic
 from fastmap_cli.course import load_course
 from fastmap_cli.devices.controllers import course_controller, course_time_limit
 from fastmap_cli.devices.record_loop import record
@@ -22,6 +22,7 @@ from fastmap_cli.devices.sim.params import SimParams
 from fastmap_cli.devices.sim.robot import SimulatedRobot
 from fastmap_cli.errors import UserError
 from fastmap_cli.log import LogWriter
+from fastmap_cli.progress import StatusLine
 
 FLUSH_EVERY_SIM_S = 60.0
 
@@ -67,7 +68,7 @@ def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ide
     warm_up(course, params)
     robot = SimulatedRobot(course, params, seed=seed)
     controller = course_controller(course)
-    tmp = out.with_name(out.name + ".partial")
+    tmp = atomic.partial_path(out)
     show = _Progress(limit) if progress == "stderr" else None
     try:
         writer = LogWriter(tmp, metadata={"robot": course.robot, "source": source_metadata(course, params, seed, mode)},
@@ -115,26 +116,18 @@ def click_echo(text: str) -> None:
 
 
 class _Progress:
-    """A throttled progress line on stderr: simulated time done / limit."""
+    """A progress line on a terminal's stderr: simulated time done / limit."""
 
     def __init__(self, limit: float):
         self.limit = limit
         self.wall0 = time.perf_counter()
-        self.last = self.wall0
-        self.enabled = sys.stderr.isatty()
-        self.shown = False
+        self.line = StatusLine(log_every_s=None)
 
     def __call__(self, t: float, result) -> None:
-        now = time.perf_counter()
-        if not self.enabled or now - self.last < 0.25:
-            return
-        self.last = now
-        sys.stderr.write(f"\rfastmap sim: t = {t:6.1f} s of at most {self.limit:.0f} s, "
-                         f"{t / max(now - self.wall0, 1e-9):.0f}x real time")
-        sys.stderr.flush()
-        self.shown = True
+        if self.line.due():
+            wall = time.perf_counter() - self.wall0
+            self.line.show(f"fastmap sim: t = {t:6.1f} s of at most {self.limit:.0f} s, "
+                           f"{t / max(wall, 1e-9):.0f}x real time")
 
     def clear(self) -> None:
-        if self.shown:
-            sys.stderr.write("\r\033[K")
-            sys.stderr.flush()
+        self.line.clear()

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import yaml
 
 from fastmap_cli.course import Course, parse_course
+from fastmap_cli.kinematics import wrap_angle
 
 
 def wall(id: str, x0: float, y0: float, x1: float, y1: float, material: str = "wood") -> dict:
@@ -38,4 +37,4 @@ def scene(objects: list[dict], start=(1.0, 1.0, 0.0), *, world=(0.0, 0.0, 8.0, 8
 
 def heading_for(yaw_in_robot: float, world_direction: float) -> float:
     """Robot heading that points a sensor mounted at ``yaw_in_robot`` towards ``world_direction`` (rad)."""
-    return (world_direction - yaw_in_robot + math.pi) % (2 * math.pi) - math.pi
+    return wrap_angle(world_direction - yaw_in_robot)
