@@ -108,7 +108,8 @@ def main() -> None:
     print(" | ".join(head))
     for r in rows:
         print(f"{r['latency_ms']:5.1f} ms | {r['ticks']:5d} | {r['late_mean']:6.2f} ms | {r['late_p99']:6.2f} ms | "
-              f"{r['late_max']:6.2f} ms | {r['period_std']:6.2f} ms | {r['period_min']:6.1f}..{r['period_max']:6.1f} ms | "
+              f"{r['late_max']:6.2f} ms | {r['period_std']:6.2f} ms | "
+              f"{r['period_min']:6.1f}..{r['period_max']:6.1f} ms | "
               f"{r['rtt_mean']:5.2f} / {r['rtt_max']:5.2f} ms")
     print(f"(median over runs of the mean lateness: {statistics.median(r['late_mean'] for r in rows):.2f} ms)")
 

@@ -127,6 +127,7 @@ def main(argv: list[str] | None = None) -> None:
     except Exception as exc:  # noqa: BLE001 - an internal error: one line unless --debug
         if debug:
             raise
-        click.echo(f"fastmap: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)", err=True)
+        click.echo(f"fastmap: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+                   err=True)
         sys.exit(1)
     sys.exit(0)

@@ -25,7 +25,8 @@ def parse_value(key: str, text: str, kind: type):
     try:
         return int(text) if kind is int else float(text)
     except ValueError:
-        raise UserError("--set", f"{key}: expected {'an integer' if kind is int else 'a number'} (got {text!r})") from None
+        expected = "an integer" if kind is int else "a number"
+        raise UserError("--set", f"{key}: expected {expected} (got {text!r})") from None
 
 
 def apply_overrides(params, groups: tuple[str, ...], assignments, example: str) -> None:

@@ -14,8 +14,6 @@ from tests.cli_runner import run_cli as run
 from tests.test_log import raw_messages, write_log
 
 
-
-
 def test_help_lists_every_subcommand():
     code, out, _ = run(["--help"])
     assert code == 0

@@ -24,15 +24,15 @@ from fastmap_cli.devices.boards import (
     open_boards,
 )
 from fastmap_cli.devices.robot import Robot
+from fastmap_cli.devices.usb.transport import FtdiTransport, TransportError, list_devices
+from fastmap_cli.errors import UserError
+from fastmap_cli.paths import ROOT
 from tests.fakes.usb_bus import (
     THESIS_MOTOR_SERIAL,
     THESIS_SENSOR_SERIAL,
     FakeUsbBus,
     ManualClock,
 )
-from fastmap_cli.devices.usb.transport import FtdiTransport, TransportError, list_devices
-from fastmap_cli.errors import UserError
-from fastmap_cli.paths import ROOT
 
 STOP = (0x40, 0x40, 0x40)
 

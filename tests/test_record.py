@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 
 from fastmap_cli.cli import main
-from tests.fakes.usb_bus import THESIS_MOTOR_SERIAL, THESIS_SENSOR_SERIAL, FakeUsbBus
 from fastmap_cli.log import LogReader
-from fastmap_cli.paths import ROOT
 from fastmap_cli.log.schemas import schema_for_topic, validate_message
+from fastmap_cli.paths import ROOT
+from tests.fakes.usb_bus import THESIS_MOTOR_SERIAL, THESIS_SENSOR_SERIAL, FakeUsbBus
 
 STOP = (0x40, 0x40, 0x40)
 

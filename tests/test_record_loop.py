@@ -120,7 +120,7 @@ def test_controller_sees_dead_reckoning_of_commanded_velocities():
     record(src, w, ctl, duration=0.9)
     v = pots_to_body_velocity(body_velocity_to_pots((0.2, 0.0, 0.1), src.description), src.description)
     pose = np.array([1.0, 1.0, 0.0])
-    for t, seen in ctl.seen:
+    for _t, seen in ctl.seen:
         assert np.allclose(seen, pose, atol=1e-9)
         pose = integrate_pose(pose, v, 0.3)
 

@@ -8,13 +8,13 @@ import math
 import numpy as np
 import pytest
 
+from fastmap_cli.course import load_course
 from fastmap_cli.devices.controllers import GoToTarget, course_controller
 from fastmap_cli.devices.record_loop import record
 from fastmap_cli.devices.sim import SimParams, SimulatedRobot
 from fastmap_cli.devices.sim.scenes import scene, wall
 from fastmap_cli.kinematics import body_velocity_to_pots, integrate_pose, pots_to_body_velocity
 from fastmap_cli.paths import COURSES_DIR
-from fastmap_cli.course import load_course
 
 
 def motion(**kw):
@@ -51,7 +51,7 @@ def _one_command_displacements(params, velocity, n, seed=0):
     pots = body_velocity_to_pots(velocity, r.description)
     v = pots_to_body_velocity(pots, r.description)
     out = []
-    for k in range(n):
+    for _ in range(n):
         r.set_pose(4.0, 4.0, 0.0)
         r.set_pots(pots)
         r.wait_until(r.clock() + 0.3)

@@ -46,9 +46,12 @@ def brute_force_cells(x0, y0, ang, length, origin, res, shape, step=1e-4):
        length=st.floats(0.01, 3.0))
 def test_trace_matches_dense_sampling(x0, y0, ang, length):
     origin, res, shape = (0.0, 0.0), 0.1, (15, 20)
-    # a line running exactly along a cell edge belongs to either row (or column): the
-    # sampling and the walk may legitimately pick different ones
-    on_edge = lambda v: abs(v / res - round(v / res)) < 1e-6
+
+    def on_edge(v):
+        # a line running exactly along a cell edge belongs to either row (or column): the
+        # sampling and the walk may legitimately pick different ones
+        return abs(v / res - round(v / res)) < 1e-6
+
     assume(not (on_edge(y0) and abs(math.sin(ang)) < 1e-9))
     assume(not (on_edge(x0) and abs(math.cos(ang)) < 1e-9))
     cells, seg, s_enter = trace(x0, y0, ang, length, origin, res, shape)

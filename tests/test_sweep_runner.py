@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from fastmap_cli.errors import UserError
-from fastmap_cli.sweep.cli_glue import parse_sweep_options, run_sweep_command
 from fastmap_cli.slam.flat_params import params_from_flat
+from fastmap_cli.sweep.cli_glue import parse_sweep_options, run_sweep_command
 from fastmap_cli.sweep.runner import run_sweep
 from fastmap_cli.sweep.summary import MEASURED
 from tests.cli_runner import run_cli as run

@@ -11,8 +11,16 @@ import pytest
 from fastmap_cli.errors import UserError
 from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, single_params
 from fastmap_cli.sweep.seeds import canonical_json, derive_seed
-from fastmap_cli.sweep.spec import (SweepGrid, expand_jobs, job_id_for, log_keys, parse_float_list,
-                                    parse_int_list, parse_scalar, parse_set)
+from fastmap_cli.sweep.spec import (
+    SweepGrid,
+    expand_jobs,
+    job_id_for,
+    log_keys,
+    parse_float_list,
+    parse_int_list,
+    parse_scalar,
+    parse_set,
+)
 
 
 def test_value_lists_parse_in_order():

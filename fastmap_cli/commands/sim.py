@@ -17,8 +17,11 @@ Parameter groups for --set: ir, sonar, motion (see fastmap_cli/devices/sim/param
 @click.argument("course", metavar="COURSE.yaml")
 @click.option("-o", "--output", required=True, metavar="RUN.mcap", help="Raw log to write.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of every random effect.")
-@click.option("--noise-free", is_flag=True, help="No random effects (sensor noise, outliers, crosstalk, multipath, motion noise, drift).")
-@click.option("--ideal", is_flag=True, help="Like --noise-free, and no sensor artefacts (IR fall-off, fold-back, refresh lag, black/specular surfaces).")
+@click.option("--noise-free", is_flag=True,
+              help="No random effects (sensor noise, outliers, crosstalk, multipath, motion noise, drift).")
+@click.option("--ideal", is_flag=True,
+              help="Like --noise-free, and no sensor artefacts (IR fall-off, fold-back, refresh lag, "
+                   "black/specular surfaces).")
 @click.option("--set", "overrides", multiple=True, metavar="GROUP.NAME=VALUE",
               help="Override a simulator parameter, e.g. sonar.outlier_rate=0.05 (repeatable).")
 @click.option("--duration", type=float, default=None, metavar="S",

@@ -239,7 +239,8 @@ def open_boards(sensor_serial: str | None = None, motor_serial: str | None = Non
                 continue
             if explicit and kind != explicit[0]:
                 transport.close()
-                what = f"is a {kind} board" if kind else f"does not answer like a DLP-245PB board (02 EE -> {_hex(reply)})"
+                what = (f"is a {kind} board" if kind
+                        else f"does not answer like a DLP-245PB board (02 EE -> {_hex(reply)})")
                 raise BoardError(f"--{explicit[0]}-board {dev.serial}", what)
             if kind is None or kind in found or (wanted[kind] is not None and wanted[kind] != dev.serial):
                 transport.close()

@@ -6,8 +6,9 @@ Same interface as the simulated robot: ``description``, ``clock()``, ``wait_unti
 Safety: while a :class:`Robot` is open, SIGTERM and SIGHUP raise ``SystemExit`` in the main
 thread (so ``finally`` blocks run and stop the motors), an ``atexit`` hook sends stop as a
 last resort, and :meth:`close` always tries to stop first. A caller that owns the signals
-itself (``fastmap record``, around the whole recording) opens it with ``handle_signals=False``. :meth:`wait_until` repeats the
-last motor command every ``keepalive_s`` so the board's 1 s watchdog only fires when the
+itself (``fastmap record``, around the whole recording) opens it with ``handle_signals=False``.
+:meth:`wait_until` repeats the last motor command every ``keepalive_s`` so the board's 1 s
+watchdog only fires when the
 laptop side has really stopped talking (crash, hang, unplugged cable).
 """
 

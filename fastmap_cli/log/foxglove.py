@@ -52,7 +52,8 @@ def poses_in_frame(t_ns: int, xs, ys, thetas, frame_id: str = "map") -> dict:
     return {
         "timestamp": timestamp(t_ns),
         "frame_id": frame_id,
-        "poses": [pose(x, y, th) for x, y, th in zip(np.asarray(xs).tolist(), np.asarray(ys).tolist(), np.asarray(thetas).tolist())],
+        "poses": [pose(x, y, th) for x, y, th in
+                  zip(np.asarray(xs).tolist(), np.asarray(ys).tolist(), np.asarray(thetas).tolist())],
     }
 
 
@@ -62,7 +63,8 @@ def poses_from_message(msg: dict) -> np.ndarray:
     return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
 
 
-def grid_message(t_ns: int, occupancy: np.ndarray, origin: tuple[float, float], resolution: float, frame_id: str = "map") -> dict:
+def grid_message(t_ns: int, occupancy: np.ndarray, origin: tuple[float, float], resolution: float,
+                 frame_id: str = "map") -> dict:
     """foxglove.Grid from a float32 (ny, nx) occupancy array (NaN = unknown)."""
     occ = np.ascontiguousarray(occupancy, dtype="<f4")
     ny, nx = occ.shape

@@ -49,7 +49,8 @@ def _cells_traced(its, params, geo, start) -> np.ndarray:
             p = integrate_pose(pose, it.velocity, tau * (it.t1 - it.t0))
             c, s = math.cos(p[2]), math.sin(p[2])
             ox, oy = p[0] + c * b[ob.B_MX] - s * b[ob.B_MY], p[1] + s * b[ob.B_MX] + c * b[ob.B_MY]
-            length = b[ob.B_RANGE] + params.model.k_sigma * math.sqrt(b[ob.B_SIGMA] ** 2 + geo.resolution ** 2 / 12) + geo.resolution
+            length = (b[ob.B_RANGE] + params.model.k_sigma * math.sqrt(b[ob.B_SIGMA] ** 2 + geo.resolution ** 2 / 12)
+                      + geo.resolution)
             for k in range(int(b[ob.B_LINES])):
                 ang = ob.fan_angle(p[2] + b[ob.B_YAW], b[ob.B_HALF], int(b[ob.B_LINES]), k)
                 n += len(trace(ox, oy, ang, length, geo.origin, geo.resolution, geo.shape)[0])
@@ -207,22 +208,27 @@ def target_lines(rows: list[dict]) -> list[str]:
     """One line per target of issue 8 that these rows measure: the number and met / missed."""
     shared = {r["particles"]: r for r in rows if r["impl"] == "shared" and "mean_s" in r and r["resolution"] == 0.05}
     out = []
-    verdict = lambda ok: "met" if ok else "MISSED"
+
+    def verdict(ok: bool) -> str:
+        return "met" if ok else "MISSED"
+
     for n, limit in TARGETS.items():
         if n in shared:
             t = shared[n]["mean_s"]
             out.append(f"target {n} particles <= {limit:g} s/iteration: {t:.3f} s, {verdict(t <= limit)}")
     if 1000 in shared and 10000 in shared:
         ratio = shared[10000]["mean_s"] / shared[1000]["mean_s"]
-        out.append(f"target time(10000) / time(1000) <= {TARGET_RATIO:g}: {ratio:.1f}, {verdict(ratio <= TARGET_RATIO)}")
+        out.append(f"target time(10000) / time(1000) <= {TARGET_RATIO:g}: {ratio:.1f}, "
+                   f"{verdict(ratio <= TARGET_RATIO)}")
     if 10000 in shared:
         mb = shared[10000]["peak_memory_mb"]
         out.append(f"target memory at 10000 <= 2 GiB: {mb:.0f} MB, {verdict(mb <= TARGET_MEMORY_MB)}")
-    ups = [(n, r["speedup_vs_reference"]) for n, r in sorted(shared.items()) if n >= 100 and "speedup_vs_reference" in r]
+    ups = [(n, r["speedup_vs_reference"]) for n, r in sorted(shared.items())
+           if n >= 100 and "speedup_vs_reference" in r]
     if ups:
         faster = all(u > 1.0 for _, u in ups)
         growing = all(b[1] > a[1] for a, b in zip(ups, ups[1:]))
-        out.append(f"target faster than the reference at >= 100, growing with N: "
+        out.append("target faster than the reference at >= 100, growing with N: "
                    + ", ".join(f"{u:.1f}x" for _, u in ups) + f", {verdict(faster and growing)}")
     return out
 

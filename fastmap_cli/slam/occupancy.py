@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def occupancy(d: np.ndarray, h: np.ndarray, resolution: float, shape, tweak_d: float = 0.0, tweak_h: float = 0.0) -> np.ndarray:
+def occupancy(d: np.ndarray, h: np.ndarray, resolution: float, shape, tweak_d: float = 0.0,
+              tweak_h: float = 0.0) -> np.ndarray:
+    """Occupancy (ny, nx) float32 of the counts ``d`` (m travelled) and ``h`` (stops) per cell."""
     d = np.asarray(d, np.float64).reshape(shape)
     h = np.asarray(h, np.float64).reshape(shape)
     unknown = (d <= 0) & (h <= 0)

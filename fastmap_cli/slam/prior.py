@@ -4,8 +4,9 @@ A course's prior objects are rasterised on the SLAM grid. A full cell (on an obj
 outline) counts as ``prior_full`` beams that stopped there, each having
 travelled half a cell through it (d = prior_full * res / 2, h = prior_full); an empty cell
 inside the world counts as ``prior_empty`` beams that crossed it (d = prior_empty * res,
-h = 0). Cells inside closed objects (never observable) and outside the world stay unknown. Observations add to these values, so enough
-of them erase an object that is not there or add one that is.
+h = 0). Cells inside closed objects (never observable) and outside the world stay unknown.
+Observations add to these values, so enough of them erase an object that is not there or add
+one that is.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ def course_masks(course: Course, geo: GridGeometry, which: str) -> tuple[np.ndar
     return full, free
 
 
-def prior_arrays(course: Course, geo: GridGeometry, p: MapParams, which: str = "prior") -> tuple[np.ndarray, np.ndarray]:
+def prior_arrays(course: Course, geo: GridGeometry, p: MapParams,
+                 which: str = "prior") -> tuple[np.ndarray, np.ndarray]:
     """Prior evidence (d, h), float32 arrays (ny, nx), from a course's map given to the robot."""
     full, empty = course_masks(course, geo, which)
     res = geo.resolution

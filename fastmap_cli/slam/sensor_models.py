@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
+from fastmap_cli.conversions import ir_adc_to_metres, sonar_ticks_to_metres
 from fastmap_cli.robot_description import sensors_of_kind
 from fastmap_cli.slam import observation as ob
-from fastmap_cli.conversions import ir_adc_to_metres, sonar_ticks_to_metres
 from fastmap_cli.slam.params import IrParams, SonarParams
 
 

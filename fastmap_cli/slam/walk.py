@@ -28,7 +28,6 @@ from numba import njit
 from fastmap_cli.slam import ancestry as at
 from fastmap_cli.slam import grid as g
 
-
 # Laying an entry (and restoring it) costs about as much as probing a table for a cell.
 LAY_COST = 1.0
 

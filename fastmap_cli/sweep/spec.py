@@ -107,7 +107,8 @@ def _split(option: str, text: str) -> list[str]:
 def _no_repeats(option: str, parts: list[str], values: list[Scalar]) -> tuple[Scalar, ...]:
     seen: dict[Any, str] = {}
     for part, value in zip(parts, values):
-        key = (type(value).__name__ if isinstance(value, bool) else "n" if isinstance(value, (int, float)) else "s", value)
+        kind = type(value).__name__ if isinstance(value, bool) else "n" if isinstance(value, (int, float)) else "s"
+        key = (kind, value)
         if key in seen:
             raise UserError(option, f"value {part!r} repeats {seen[key]!r}")
         seen[key] = part
@@ -165,7 +166,8 @@ def parse_set(text: str, option: str = "--set") -> tuple[str, tuple[Scalar, ...]
     key, _, values = text.partition("=")
     key = key.strip()
     if not _KEY_RE.match(key):
-        raise UserError(option, f"{key!r} is not a parameter name (letters, digits, _ and dots, e.g. motion.translation_noise)")
+        raise UserError(option, f"{key!r} is not a parameter name "
+                                "(letters, digits, _ and dots, e.g. motion.translation_noise)")
     if key in RESERVED_KEYS:
         raise UserError(option, f"{key!r} cannot be set per job: each job's seed derives from --seed")
     opt = f"{option} {key}"

@@ -14,8 +14,8 @@ from numba import njit
 
 from fastmap_cli.devices.sim import params as P
 from fastmap_cli.devices.sim.geometry import incidence_cos, ray_cast_groups
-from fastmap_cli.devices.sim.rng import normal
 from fastmap_cli.devices.sim.poses import pose_at
+from fastmap_cli.devices.sim.rng import normal
 
 
 @njit(cache=True)

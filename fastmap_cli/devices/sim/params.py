@@ -178,7 +178,8 @@ class SimParams:
         positive = {"ir.beam_rays": self.ir.beam_rays, "ir.refresh_period": self.ir.refresh_period,
                     "ir.poll_period": self.ir.poll_period, "ir.median_of": self.ir.median_of,
                     "sonar.max_range": self.sonar.max_range, "sonar.half_angle_deg": self.sonar.half_angle_deg,
-                    "sonar.angle_step_deg": self.sonar.angle_step_deg, "sonar.speed_of_sound": self.sonar.speed_of_sound,
+                    "sonar.angle_step_deg": self.sonar.angle_step_deg,
+                    "sonar.speed_of_sound": self.sonar.speed_of_sound,
                     "sonar.tick_s": self.sonar.tick_s, "sonar.timeout": self.sonar.timeout,
                     "motion.substep": self.motion.substep, "ir.fit_a": self.ir.fit_a}
         for key, v in positive.items():
@@ -206,7 +207,8 @@ US_RANGE_NOISE, US_RANGE_SIGMA, US_SPECULAR, US_MULTIPATH, US_MULTIPATH_PROB = 1
 US_CROSSTALK, US_CROSSTALK_WINDOW, US_CROSSTALK_PROB, US_OUTLIERS, US_OUTLIER_RATE = 16, 17, 18, 19, 20
 US_NPARAMS = 21
 
-MO_NOISE, MO_TRANS, MO_ROT, MO_DRIFT, MO_DRIFT_OMEGA, MO_DRIFT_LAT, MO_COLLISIONS, MO_SUBSTEP, MO_BASE_RADIUS, MO_RADIUS = range(10)
+(MO_NOISE, MO_TRANS, MO_ROT, MO_DRIFT, MO_DRIFT_OMEGA, MO_DRIFT_LAT, MO_COLLISIONS, MO_SUBSTEP, MO_BASE_RADIUS,
+ MO_RADIUS) = range(10)
 MO_NPARAMS = 10
 
 
@@ -228,7 +230,8 @@ def pack_ir(p: SimIrParams) -> np.ndarray:
 def pack_sonar(p: SimSonarParams) -> np.ndarray:
     a = np.zeros(US_NPARAMS)
     a[[US_MAX_RANGE, US_HALF_ANGLE, US_CONE_EXP, US_CONE, US_MIN_RANGE, US_ANGLE_STEP]] = (
-        p.max_range, math.radians(p.half_angle_deg), p.cone_exponent, p.cone, p.min_range, math.radians(p.angle_step_deg))
+        p.max_range, math.radians(p.half_angle_deg), p.cone_exponent, p.cone, p.min_range,
+        math.radians(p.angle_step_deg))
     a[[US_SOUND, US_TICK, US_TIMEOUT, US_RESET, US_SLOT]] = (p.speed_of_sound, p.tick_s, p.timeout, p.reset, p.slot)
     a[[US_RANGE_NOISE, US_RANGE_SIGMA, US_SPECULAR, US_MULTIPATH, US_MULTIPATH_PROB]] = (
         p.range_noise, p.range_sigma, p.specular, p.multipath, p.multipath_prob)

@@ -11,7 +11,13 @@ import math
 from numba import njit
 
 from fastmap_cli.devices.sim import params as P
-from fastmap_cli.devices.sim.geometry import faces_point, incidence_cos, point_segment_distance, ray_cast_groups, reflect
+from fastmap_cli.devices.sim.geometry import (
+    faces_point,
+    incidence_cos,
+    point_segment_distance,
+    ray_cast_groups,
+    reflect,
+)
 from fastmap_cli.devices.sim.rng import normal, uniform
 
 
