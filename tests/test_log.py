@@ -175,3 +175,39 @@ def test_sigkill_loses_at_most_one_second(tmp_path):
     assert len(wall) > 100
     assert killed_at - max(wall) <= 1.0, f"lost {killed_at - max(wall):.2f} s of messages"
     assert r.metadata["source"]["kind"] == "robot"
+
+
+def test_intact_files_are_read_through_the_index_like_the_scan(tmp_path, monkeypatch):
+    from fastmap_cli.log import reader as rd
+
+    path = tmp_path / "i.mcap"
+    write_log(path, raw_messages(300), chunk_size=4096)  # many chunks, ties in log time across topics
+    indexed, scanned = rd._read_indexed(path), rd._scan(path)
+    assert indexed is not None and indexed.complete and indexed.error is None
+    for field in ("schemas", "channels", "messages", "metadata", "attachments", "header"):
+        assert getattr(indexed, field) == getattr(scanned, field), field
+    calls = []
+    monkeypatch.setattr(rd, "_scan", lambda p: calls.append(p) or scanned)
+    r = LogReader(path)
+    assert not calls and not r.damaged and r.counts()["/ir/adc"] == 300
+
+
+def test_a_corrupt_chunk_in_an_indexed_file_falls_back_to_the_scan(tmp_path):
+    from fastmap_cli.log import reader as rd
+
+    path = tmp_path / "c.mcap"
+    write_log(path, raw_messages(300), chunk_size=4096)
+    good = len(LogReader(path))
+    data = bytearray(path.read_bytes())
+    data[_chunk_offsets(path)[0] + 200] ^= 0xFF  # inside the first chunk's compressed records
+    path.write_bytes(bytes(data))
+    assert rd._read_indexed(path) is None
+    r = LogReader(path)
+    assert r.damaged and "corrupt chunk" in r.error and 0 < len(r) < good
+
+
+def _chunk_offsets(path):
+    from mcap.reader import SeekingReader
+
+    with open(path, "rb") as f:
+        return [c.chunk_start_offset for c in SeekingReader(f).get_summary().chunk_indexes]

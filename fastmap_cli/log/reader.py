@@ -1,7 +1,10 @@
-"""Reading logs: indexed files through the MCAP summary, damaged ones by a linear scan.
+"""Reading logs: intact files through the MCAP summary and indexes, damaged ones by a linear scan.
 
-A file whose footer is missing (a recording that was killed) is scanned record by record;
-every complete chunk is kept and the scan stops at the first incomplete record.
+An intact file (footer and summary present, every chunk's CRC right) is read with mcap's
+seeking reader: schemas, channels, metadata and attachments through the summary's indexes,
+the messages chunk by chunk. Any other file (a recording that was killed has no footer) is
+scanned record by record; every complete chunk is kept and the scan stops at the first
+incomplete record. Both give the same messages for an intact file, in the same order.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 from mcap.exceptions import EndOfFile
+from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
@@ -59,6 +63,29 @@ def _check_start(path: Path) -> None:
     header_len = int.from_bytes(head[len(MAGIC) + 1 : len(MAGIC) + 9], "little")
     if size < len(MAGIC) + 9 + header_len:
         raise UserError(path, "truncated inside the MCAP header")
+
+
+def _read_indexed(path: Path) -> _Scan | None:
+    """Everything in an intact file, read through its summary; None if the file has no summary
+    or any record fails to read (then the linear scan decides what is left)."""
+    try:
+        with open(path, "rb") as f:
+            reader = SeekingReader(f, validate_crcs=True)
+            summary = reader.get_summary()
+            if summary is None:
+                return None
+            return _Scan(
+                schemas=dict(summary.schemas),
+                channels=dict(summary.channels),
+                # file order, as the scan sees them: LogReader sorts them into log-time order
+                messages=[m for _, _, m in reader.iter_messages(log_time_order=False)],
+                metadata=list(reader.iter_metadata()),
+                attachments=list(reader.iter_attachments()),
+                header=reader.get_header(),
+                complete=True,
+            )
+    except Exception:  # noqa: BLE001 - whatever is wrong with the file, the scan reports it
+        return None
 
 
 def _scan(path: Path) -> _Scan:
@@ -117,7 +144,7 @@ class LogReader:
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         _check_start(self.path)
-        scan = _scan(self.path)
+        scan = _read_indexed(self.path) or _scan(self.path)
         self.damaged = not scan.complete or scan.error is not None
         self.error = scan.error
         topic_of = {cid: ch.topic for cid, ch in scan.channels.items()}
