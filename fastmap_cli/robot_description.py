@@ -20,6 +20,8 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
+
 ROBOT_RADIUS = 0.20  # m, rim of the thesis robot's base
 
 # Thesis chapter 5: three 16 cm omni-wheels at 120 degrees; six SRF04 equally spaced on
@@ -80,6 +82,12 @@ def alternative_robot() -> dict:
 def sensors_of_kind(description: dict, kind: str) -> list[dict]:
     """The mounts of one kind, in channel index order."""
     return [s for s in description["sensors"] if s["kind"] == kind]
+
+
+def sensor_mounts(description: dict, kind: str) -> np.ndarray:
+    """(n, 3) float64 mounts (x m, y m, yaw rad) in the robot frame of one kind, in channel order."""
+    rows = [(s["x"], s["y"], s["yaw"]) for s in sensors_of_kind(description, kind)]
+    return np.asarray(rows, np.float64).reshape(-1, 3)
 
 
 def with_overrides(description: dict, overrides: dict | None) -> dict:

@@ -67,11 +67,12 @@ def every_sensor(its, description: dict, params) -> list:
     """
     from dataclasses import replace
 
+    from fastmap_cli.robot_description import sensor_mounts
     from fastmap_cli.slam import observation as ob
     from fastmap_cli.slam import sensor_models as sm
 
-    kinds = [(ob.KIND_LINE, sm.mounts(description, "ir"), params.ir, sm.ir_rows),
-             (ob.KIND_FAN, sm.mounts(description, "sonar"), params.sonar, sm.sonar_rows)]
+    kinds = [(ob.KIND_LINE, sensor_mounts(description, "ir"), params.ir, sm.ir_rows),
+             (ob.KIND_FAN, sensor_mounts(description, "sonar"), params.sonar, sm.sonar_rows)]
     last = [np.full(len(m), (p.min_range + min(p.max_range, 3.0)) / 2) for _, m, p, _ in kinds]
     out = []
     for it in its:

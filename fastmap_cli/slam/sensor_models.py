@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from fastmap_cli.conversions import ir_adc_to_metres, sonar_ticks_to_metres
-from fastmap_cli.robot_description import sensors_of_kind
+from fastmap_cli.robot_description import sensor_mounts
 from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam.params import IrParams, SonarParams
 
@@ -65,10 +65,7 @@ def fan_half_angle(r, p: SonarParams):
     return np.clip(half, math.radians(p.fan_min_half_deg), math.radians(p.fan_max_half_deg))
 
 
-def mounts(description: dict, kind: str) -> np.ndarray:
-    """(n, 3) sensor mounts (x, y, yaw) in the robot frame, in channel order."""
-    rows = [(s["x"], s["y"], s["yaw"]) for s in sensors_of_kind(description, kind)]
-    return np.asarray(rows, np.float64).reshape(-1, 3)
+mounts = sensor_mounts  # the old name, still called by slam/run.py
 
 
 def ir_rows(sensor_idx, ranges, slots, ir_mounts: np.ndarray, p: IrParams) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fastmap_cli.robot_description import sensors_of_kind
+from fastmap_cli.robot_description import sensor_mounts, sensors_of_kind
 from fastmap_cli.viewer.readings import DROPPED, TIMEOUT, USED, ir_readings, sonar_readings
 from fastmap_cli.viewer.trajectories import poses_at
 
@@ -21,12 +21,6 @@ STATUS_RGB = {
 }
 Z_BEAMS = 0.008
 FAN_POINTS = 9  # points on a sonar fan's arc
-
-
-def mounts(description: dict, kind: str) -> np.ndarray:
-    """(n, 3) sensor mounts (x, y, yaw) in the robot frame for one sensor kind."""
-    rows = [(s["x"], s["y"], s["yaw"]) for s in sensors_of_kind(description, kind)]
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
 
 
 def sensor_origins(poses: np.ndarray, mount: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,7 +98,7 @@ def beam_problem(raw, kind: str) -> str | None:
 def log_ir_beams(rec, rr, entity: str, raw, track: np.ndarray) -> dict[str, int]:
     """IR lines at the track's pose at each /ir/adc time; returns counts per status
     ({} when there is nothing to draw; check :func:`beam_problem` first)."""
-    mount = mounts(raw.robot, "ir")
+    mount = sensor_mounts(raw.robot, "ir")
     if len(raw.ir_t) == 0 or beam_problem(raw, "ir"):
         return {}
     metres, status = ir_readings(raw.ir_adc, raw.robot["calibration"])
@@ -116,7 +110,7 @@ def log_ir_beams(rec, rr, entity: str, raw, track: np.ndarray) -> dict[str, int]
 
 def log_sonar_beams(rec, rr, entity: str, raw, track: np.ndarray) -> dict[str, int]:
     """Sonar fans at the track's pose when each sonar fired; returns counts per status."""
-    mount = mounts(raw.robot, "sonar")
+    mount = sensor_mounts(raw.robot, "sonar")
     if len(raw.us_t) == 0 or beam_problem(raw, "sonar"):
         return {}
     cal = raw.robot["calibration"]["sonar"]

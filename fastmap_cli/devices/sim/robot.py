@@ -20,17 +20,12 @@ from fastmap_cli.devices.sim.physics import advance
 from fastmap_cli.devices.sim.poses import new_history, push
 from fastmap_cli.devices.sim.rng import new_state, uniform
 from fastmap_cli.kinematics import pots_to_body_velocity
-from fastmap_cli.robot_description import sensors_of_kind
+from fastmap_cli.robot_description import sensor_mounts
 
 STREAM_MOTION, STREAM_IR, STREAM_SONAR = 1, 2, 3
 # The sonar board fires its first sonar 1 ms into the run, so that sample_t = 0 (with ticks 0)
 # unambiguously means "no reading yet".
 FIRST_FIRING_S = 0.001
-
-
-def _mounts(description: dict, kind: str) -> np.ndarray:
-    s = sensors_of_kind(description, kind)
-    return np.array([[m["x"], m["y"], m["yaw"]] for m in s], dtype=np.float64).reshape(-1, 3)
 
 
 class SimulatedRobot:
@@ -50,8 +45,8 @@ class SimulatedRobot:
         tab = course.material_table()
         self._mtab = np.stack([tab["ir_max_range"], tab["specular"].astype(np.float64),
                                tab["ir_specular_max_incidence"], tab["sonar_specular_max_incidence"]], axis=1)
-        self._ir_mounts = _mounts(d, "ir")
-        self._us_mounts = _mounts(d, "sonar")
+        self._ir_mounts = sensor_mounts(d, "ir")
+        self._us_mounts = sensor_mounts(d, "sonar")
         self._ir_p = P.pack_ir(self.params.ir)
         self._us_p = P.pack_sonar(self.params.sonar)
         self._mo_p = P.pack_motion(self.params.motion, d["wheels"]["base_radius"], d.get("radius", 0.2))
