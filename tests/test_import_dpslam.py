@@ -72,7 +72,8 @@ def test_excerpt_round_trip(tmp_path):
         assert sm["end_angle"] == pytest.approx(math.pi / 2)
         assert sm["intensities"] == []
         pos = sm["pose"]["position"]
-        assert (pos["x"], pos["y"], pos["z"]) == (0.0, 0.0, 0.0)
+        # the original robot's laser sits 0.40 m ahead of its centre of rotation (TURN_RADIUS)
+        assert (pos["x"], pos["y"], pos["z"]) == (0.40, 0.0, 0.0)
         assert yaw_of(sm["pose"]["orientation"]) == pytest.approx(0.0)
 
     # Odometry comes before its scan at the same time (reader order is log-time order).
@@ -87,7 +88,7 @@ def test_metadata(tmp_path):
     for name, schema in METADATA_SCHEMAS.items():
         validate_message(schema, md[name])
     robot, source = md["robot"], md["source"]
-    assert robot["sensors"] == [{"id": "laser0", "kind": "laser", "x": 0.0, "y": 0.0, "yaw": 0.0}]
+    assert robot["sensors"] == [{"id": "laser0", "kind": "laser", "x": 0.40, "y": 0.0, "yaw": 0.0}]
     assert robot["motion"]["model"] == "differential"
     assert robot["calibration"]["laser"]["max_range"] == 7.5
     assert robot["calibration"]["laser"]["beams"] == 181

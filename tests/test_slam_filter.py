@@ -7,8 +7,8 @@ import pytest
 
 from fastmap_cli.course import load_course
 from fastmap_cli.devices.sim.run import run_sim
-from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam import inputs as I
+from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam import run as R
 from fastmap_cli.slam.dpmap import SharedMap
 from fastmap_cli.slam.filters.resampling import effective_sample_size, log_normalise, low_variance_resample

@@ -15,6 +15,7 @@ import pytest
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.importers.dpslam import import_dpslam
+from fastmap_cli.kinematics import wrap_angle
 from fastmap_cli.slam import consistency as cs
 from fastmap_cli.slam import laser
 from fastmap_cli.slam import observation as ob
@@ -63,14 +64,14 @@ def test_zero_noise_reproduces_the_odometry_exactly():
     rng = np.random.default_rng(1)
     # add a wider, wrapping path too
     t = np.linspace(0, 4 * math.pi, 60)
-    wide = np.stack([3 * np.cos(t / 2), 2 * np.sin(t), od.wrap(t + 0.1 * rng.standard_normal(60))], axis=1)
+    wide = np.stack([3 * np.cos(t / 2), 2 * np.sin(t), wrap_angle(t + 0.1 * rng.standard_normal(60))], axis=1)
     for path in (odom, wide):
         deltas = od.odometry_deltas(path)
         poses = np.tile(path[0], (4, 1))
         for k in range(1, len(path)):
             poses = od.sample_motion(poses, deltas[k], rng, ZERO_NOISE)
             assert np.allclose(poses[:, :2], path[k, :2], atol=1e-9)
-            assert np.allclose(od.wrap(poses[:, 2] - path[k, 2]), 0.0, atol=1e-9)
+            assert np.allclose(wrap_angle(poses[:, 2] - path[k, 2]), 0.0, atol=1e-9)
 
 
 def test_noise_is_proportional_to_the_motion():

@@ -219,14 +219,15 @@ def test_imported_laser_log_shows_odometry_and_returns(tmp_path):
     assert len(d["/world/odometry/pose"]["rows"]) == len(odom)
     rows = d["/world/beams/laser"]["rows"]
     assert len(rows) == len(scans)
-    # scan 3: every return of the scan, placed from the odometry pose (laser at the robot origin)
+    # scan 3: every return of the scan, placed from the odometry pose (laser 0.40 m ahead of it)
     ranges = np.array(scans[3][1]["ranges"])
     o = odom[3][1]
     hits = np.array(rows[3]["Points3D:positions"])[:, :2]
     ok = ranges < DEFAULT_MAX_RANGE
     assert len(hits) == ok.sum()
     ang = o["theta"] + np.linspace(-np.pi / 2, np.pi / 2, len(ranges))[ok]
-    want = np.column_stack([o["x"] + np.cos(ang) * ranges[ok], o["y"] + np.sin(ang) * ranges[ok]])
+    lx, ly = o["x"] + 0.40 * np.cos(o["theta"]), o["y"] + 0.40 * np.sin(o["theta"])
+    want = np.column_stack([lx + np.cos(ang) * ranges[ok], ly + np.sin(ang) * ranges[ok]])
     assert hits == pytest.approx(want, abs=1e-4)
 
 

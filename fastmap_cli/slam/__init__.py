@@ -3,6 +3,7 @@
 Modules, bottom up:
 
 - ``params``: the parameters of one job (a dataclass tree, ``--set group.name=value``).
+- ``flat_params``: a job's parameters from the flat form of the command line and the sweep.
 - ``sensor_models``: raw values (IR ADC, sonar ticks) to metres, per-beam noise, beam tables.
 - ``motion``: omni-wheel motion sampled from pot codes with proportional noise.
 - ``raytrace``: grid traversal (Amanatides-Woo) with the distance travelled in each cell.
@@ -15,10 +16,15 @@ Modules, bottom up:
 - ``dpmap``: the Python object tying tree and grid together (evaluate / commit / maps).
 - ``reference``: a naive grid-per-particle implementation of the same maths (tests, benchmark).
 - ``prior``: the global map laid in under the root node.
-- ``filter``: log weights, effective sample size, low-variance resampling.
-- ``extract``: a particle's map as an occupancy array.
+- ``filters``: the particle filter (``particle``: propose, weigh, resample, write) and its
+  resampling schemes (``resampling``: log weights, ESS, systematic and distinct resampling).
+- ``divergence``: the guard that tells when a run's estimate left the grid or collapsed.
+- ``occupancy``: a particle's map as an occupancy array (d, h counts to 0..1, NaN unknown).
 - ``metrics``: trajectory and map errors against the truth.
-- ``run``: reading a raw log, running the filter, writing the results (``run_slam``).
+- ``inputs``: a log turned into iterations (each with its own motion), grid, prior, motion model.
+- ``outputs``: result.mcap, the final maps, metrics.json, map.png.
+- ``run``: one job: inputs -> map and filter -> the loop -> outputs (``run_slam``).
+- ``consistency``: scan consistency and loop closure of a trajectory (laser logs).
 - ``benchmark``: seconds per iteration, shared grid vs the reference (``fastmap bench``).
 """
 

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from fastmap_cli.slam import extract
+from fastmap_cli.slam import occupancy
 from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
 
 
@@ -33,7 +33,7 @@ def trajectory_map(poses: np.ndarray, beams_per_scan: list[np.ndarray], geo: Gri
         slots = np.asarray(poses[k], np.float64).reshape(1, 1, 3)
         _, best, inlier = m.evaluate(slots, beams)
         m.commit(idx, slots, beams, best, inlier)
-    return extract.particle_occupancy(m, 0)
+    return occupancy.particle_occupancy(m, 0)
 
 
 def endpoint_score(occ: np.ndarray, geo: GridGeometry, points: np.ndarray, threshold: float = 0.5) -> float:
@@ -108,7 +108,8 @@ def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_
                 for dy in ys:
                     s = score(dx, dy, dth)
                     # ties keep the smaller shift
-                    if s > best[0] + 1e-12 or (abs(s - best[0]) <= 1e-12 and math.hypot(dx, dy) < math.hypot(best[1], best[2])):
+                    tie = abs(s - best[0]) <= 1e-12 and math.hypot(dx, dy) < math.hypot(best[1], best[2])
+                    if s > best[0] + 1e-12 or tie:
                         best = (s, dx, dy, dth)
         return best
 

@@ -189,7 +189,7 @@ class SharedMap:
         if sum(b - a for a, b in spans) != int(self.gstate[2]):
             problems.append("live slot count disagrees with the live tables")
         spans.sort()
-        for (a0, a1), (b0, b1) in zip(spans, spans[1:]):
+        for (_, a1), (b0, _) in zip(spans, spans[1:]):
             if b0 < a1:
                 problems.append("two live tables overlap in the pool")
                 break

@@ -213,7 +213,10 @@ def _readings(data: LogData, params: SlamParams):
         a, b = sm.ir_calibration(data.description, params.ir)
         r = sm.ir_ranges(data.ir_adc, a, b, params.ir)
         ii, ss = np.nonzero(np.isfinite(r))
-        ts.append(data.ir_t[ii]); kinds.append(np.zeros(len(ii), np.int64)); sens.append(ss); rng.append(r[ii, ss])
+        ts.append(data.ir_t[ii])
+        kinds.append(np.zeros(len(ii), np.int64))
+        sens.append(ss)
+        rng.append(r[ii, ss])
     if params.sonar.use and len(data.us_t):
         tick_s, c = sm.sonar_calibration(data.description)
         r = sm.sonar_ranges(data.us_ticks, tick_s, c, params.sonar)
@@ -222,7 +225,10 @@ def _readings(data: LogData, params: SlamParams):
         new = np.ones(st.shape, bool)
         new[1:] = st[1:] != st[:-1]
         ii, ss = np.nonzero(np.isfinite(r) & new)
-        ts.append(st[ii, ss]); kinds.append(np.ones(len(ii), np.int64)); sens.append(ss); rng.append(r[ii, ss])
+        ts.append(st[ii, ss])
+        kinds.append(np.ones(len(ii), np.int64))
+        sens.append(ss)
+        rng.append(r[ii, ss])
     if not ts:
         return (np.zeros(0),) * 4
     t = np.concatenate(ts)
@@ -279,9 +285,9 @@ def make_geometry(course, start, path_xy: np.ndarray, params: SlamParams) -> Gri
         x0, y0, x1, y1 = course.world
         k = math.ceil(params.map.margin / res)
         return GridGeometry.covering(x0 - k * res, y0 - k * res, x1 + k * res, y1 + k * res, res)
-    half = params.map.size / 2.0
-    xs = np.concatenate([[start[0] - half, start[0] + half], path_xy[:, 0] - params.map.margin, path_xy[:, 0] + params.map.margin])
-    ys = np.concatenate([[start[1] - half, start[1] + half], path_xy[:, 1] - params.map.margin, path_xy[:, 1] + params.map.margin])
+    half, margin = params.map.size / 2.0, params.map.margin
+    xs = np.concatenate([[start[0] - half, start[0] + half], path_xy[:, 0] - margin, path_xy[:, 0] + margin])
+    ys = np.concatenate([[start[1] - half, start[1] + half], path_xy[:, 1] - margin, path_xy[:, 1] + margin])
     x0 = math.floor(xs.min() / res) * res
     y0 = math.floor(ys.min() / res) * res
     return GridGeometry.covering(x0, y0, xs.max(), ys.max(), res)

@@ -42,7 +42,8 @@ class OmniMotion:
         return move(poses, vel, dt, it.taus)
 
 
-def sample_velocities(v, n: int, dt: float, rng: np.random.Generator, p: MotionParams, base_radius: float) -> np.ndarray:
+def sample_velocities(v, n: int, dt: float, rng: np.random.Generator, p: MotionParams,
+                      base_radius: float) -> np.ndarray:
     """(n, 3) executed body velocities for command ``v`` (one error per particle per tick)."""
     vx, vy, om = (float(a) for a in v)
     z = rng.standard_normal((n, 6)) * p.noise_scale

@@ -15,12 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from fastmap_cli.kinematics import wrap_angle
 from fastmap_cli.slam.params import OdometryParams
-
-
-def wrap(a):
-    """Angles (rad) wrapped to [-pi, pi)."""
-    return (np.asarray(a, np.float64) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def odometry_delta(prev, cur) -> np.ndarray:
@@ -30,8 +26,8 @@ def odometry_delta(prev, cur) -> np.ndarray:
     """
     dx, dy = float(cur[0] - prev[0]), float(cur[1] - prev[1])
     trans = float(np.hypot(dx, dy))
-    rot1 = float(wrap(np.arctan2(dy, dx) - prev[2])) if trans > 1e-9 else 0.0
-    rot2 = float(wrap(cur[2] - prev[2] - rot1))
+    rot1 = float(wrap_angle(np.arctan2(dy, dx) - prev[2])) if trans > 1e-9 else 0.0
+    rot2 = float(wrap_angle(cur[2] - prev[2] - rot1))
     return np.array([rot1, trans, rot2])
 
 
@@ -51,7 +47,7 @@ def apply_delta(poses: np.ndarray, rot1, trans, rot2) -> np.ndarray:
     out = np.empty_like(poses)
     out[:, 0] = poses[:, 0] + trans * np.cos(h)
     out[:, 1] = poses[:, 1] + trans * np.sin(h)
-    out[:, 2] = wrap(h + rot2)
+    out[:, 2] = wrap_angle(h + rot2)
     return out
 
 
@@ -91,19 +87,22 @@ def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryPa
     n = len(poses)
     rot1, trans, rot2 = (float(v) for v in delta)
     d = trans * (1.0 if abs(rot1) <= np.pi / 2 else -1.0)
-    t = float(wrap(rot1 + rot2))
+    t = float(wrap_angle(rot1 + rot2))
     ad, at = abs(d), abs(t)
     z = rng.standard_normal((n, 3))
-    c = p.cdt_c_per_d * d + p.cdt_c_per_t * t + max(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, p.min_translation_sigma) * z[:, 0]
-    dd = p.cdt_d_per_d * d + p.cdt_d_per_t * t + max(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, p.min_translation_sigma) * z[:, 1]
-    tt = p.cdt_t_per_d * d + p.cdt_t_per_t * t + max(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, p.min_rotation_sigma) * z[:, 2]
+    sc = max(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, p.min_translation_sigma)
+    sd = max(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, p.min_translation_sigma)
+    st = max(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, p.min_rotation_sigma)
+    c = p.cdt_c_per_d * d + p.cdt_c_per_t * t + sc * z[:, 0]
+    dd = p.cdt_d_per_d * d + p.cdt_d_per_t * t + sd * z[:, 1]
+    tt = p.cdt_t_per_d * d + p.cdt_t_per_t * t + st * z[:, 2]
     h0 = poses[:, 2]
     h1 = h0 + tt
     mid = 0.5 * (h0 + h1)
     out = np.empty_like(poses)
     out[:, 0] = poses[:, 0] + dd * np.cos(mid) - c * np.sin(mid)
     out[:, 1] = poses[:, 1] + dd * np.sin(mid) + c * np.cos(mid)
-    out[:, 2] = wrap(h1)
+    out[:, 2] = wrap_angle(h1)
     return out
 
 

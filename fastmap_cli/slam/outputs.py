@@ -7,20 +7,19 @@ dictionary for either kind of log; ``write_png`` renders map.png.
 
 from __future__ import annotations
 
-import json
-import math
-import os
 import resource
 from pathlib import Path
 
 import numpy as np
 
+from fastmap_cli import atomic, jsonfile
 from fastmap_cli.log import LogWriter
 from fastmap_cli.log import foxglove as fx
 from fastmap_cli.render import render_map_png
 from fastmap_cli.slam import consistency as cs
-from fastmap_cli.slam import extract, laser
+from fastmap_cli.slam import laser
 from fastmap_cli.slam import metrics as mt
+from fastmap_cli.slam import occupancy as oc
 from fastmap_cli.slam.dpmap import GridGeometry
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.prior import course_masks
@@ -32,27 +31,27 @@ class ResultWriter:
 
     def __init__(self, outdir: Path, job, params: SlamParams):
         self.job, self.params, self.geo = job, params, job.geometry
-        self.tmp, self.final = outdir / "result.mcap.partial", outdir / "result.mcap"
+        self.final = outdir / "result.mcap"
+        self.tmp = atomic.partial_path(self.final)
         self.sub = np.random.default_rng(params.seed + 1)
         self.rows: list[dict] = []
         self.w = None
 
     def __enter__(self):
+        self._replacing = atomic.replacing(self.final, self.tmp)
+        self._replacing.__enter__()
         self.w = LogWriter(self.tmp, metadata=self.job.meta).__enter__()
         if self.job.prior is not None:
             geo = self.geo
-            occ_prior = extract.occupancy(self.job.prior[0], self.job.prior[1], geo.resolution, geo.shape)
+            occ_prior = oc.occupancy(self.job.prior[0], self.job.prior[1], geo.resolution, geo.shape)
             self.w.write("/slam/prior_map", 0, fx.grid_message(0, occ_prior, geo.origin, geo.resolution))
         return self
 
     def __exit__(self, exc_type, exc, tb):
         try:
             self.w.__exit__(exc_type, exc, tb)
-            if exc_type is None:
-                os.replace(self.tmp, self.final)
         finally:
-            if self.tmp.exists():
-                self.tmp.unlink()
+            self._replacing.__exit__(exc_type, exc, tb)
         return False
 
     def iteration(self, k: int, st, pf, dpmap) -> None:
@@ -73,7 +72,7 @@ class ResultWriter:
         self.rows.append(row)
         n_iter = len(self.job.iterations)
         if params.output.map_every and (k + 1) % params.output.map_every == 0 and k + 1 < n_iter:
-            occ = extract.particle_occupancy(dpmap, st.best)
+            occ = oc.particle_occupancy(dpmap, st.best)
             w.write("/slam/map", t_ns, fx.grid_message(t_ns, occ, geo.origin, geo.resolution))
 
     def final_maps(self, pf, dpmap):
@@ -81,7 +80,7 @@ class ResultWriter:
         w, geo = self.w, self.geo
         t_end = int(round(float(self.job.times[-1]) * 1e9))
         best = pf.best_index()
-        best_occ = extract.particle_occupancy(dpmap, best)
+        best_occ = oc.particle_occupancy(dpmap, best)
         w.write("/slam/map", t_end, fx.grid_message(t_end, best_occ, geo.origin, geo.resolution))
         order = np.argsort(-pf.logw, kind="stable")
         shown, k = set(), 0
@@ -90,7 +89,7 @@ class ResultWriter:
             if node in shown:
                 continue
             shown.add(node)
-            occ = best_occ if k == 0 else extract.particle_occupancy(dpmap, int(j))
+            occ = best_occ if k == 0 else oc.particle_occupancy(dpmap, int(j))
             w.write(f"/slam/top_maps/{k}", t_end, fx.grid_message(t_end, occ, geo.origin, geo.resolution))
             k += 1
             if k >= self.params.output.top_maps:
@@ -107,7 +106,8 @@ def filter_summary(stats_rows: list[dict], seconds: list[float], n_particles: in
         "resampled_iterations": len(res),
         "mean_ess": float(np.mean([r["ess"] for r in stats_rows])),
         "min_distinct_parents_when_resampled": int(min([r["distinct_parents"] for r in res], default=n_particles)),
-        "mean_distinct_parents_when_resampled": float(np.mean([r["distinct_parents"] for r in res])) if res else float(n_particles),
+        "mean_distinct_parents_when_resampled": (float(np.mean([r["distinct_parents"] for r in res])) if res
+                                                 else float(n_particles)),
     }
 
 
@@ -145,10 +145,11 @@ def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> d
     beams = [it.beams for it in job.iterations]
     odom = job.reference
     thr = params.map.occupied_threshold
-    slam_score, _ = cs.scan_consistency(lineage, beams, laser.endpoints(lineage, log.ranges, log.angles, log.mount, used),
-                                        geo, job.model, thr)
-    odom_score, _ = cs.scan_consistency(odom, beams, laser.endpoints(odom, log.ranges, log.angles, log.mount, used),
-                                        geo, job.model, thr)
+    def ends(poses, idx=slice(None)):
+        return laser.endpoints(poses[idx], log.ranges[idx], log.angles, log.mount, used[idx])
+
+    slam_score, _ = cs.scan_consistency(lineage, beams, ends(lineage), geo, job.model, thr)
+    odom_score, _ = cs.scan_consistency(odom, beams, ends(odom), geo, job.model, thr)
     out = dict(head)
     out.update({"prior": None, "iterations": len(job.iterations), "motion_model": "differential",
                 "beams_used": int(used.sum()), "no_return_threshold_m": max_range})
@@ -163,10 +164,7 @@ def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> d
                                         "particle writes from all scans at the trajectory's poses"),
         "final_odometry_offset_m": float(np.hypot(*(lineage[-1, :2] - odom[-1, :2]))),
     })
-    for name, traj in (("loop", lineage), ("odometry_loop", odom)):
-        closure = cs.loop_closure(traj, beams, lambda idx, p=traj: laser.endpoints(
-            p[idx], log.ranges[idx], log.angles, log.mount, used[idx]), geo, job.model, thr)
-        out[name] = closure or None
+    out["loop"] = cs.loop_closure(lineage, beams, lambda idx: ends(lineage, idx), geo, job.model, thr) or None
     return out
 
 
@@ -193,7 +191,8 @@ def evaluate_result(data, truth_course, prior_course, geo: GridGeometry, occ, li
             out["metrics_range_m"] = params.output.metrics_range
             if prior_course is not None:
                 changes = mt.changes_between(truth_course.objects, prior_course.prior_objects)
-                out["changed_objects"] = mt.changed_object_report(changes, occ, outline, geo, params.map.occupied_threshold)
+                out["changed_objects"] = mt.changed_object_report(changes, occ, outline, geo,
+                                                                  params.map.occupied_threshold)
     return out
 
 
@@ -218,21 +217,4 @@ def write_png(path: Path, job, occ, lineage, params: SlamParams) -> None:
 
 
 def write_json(path: Path, obj: dict) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(json.dumps(_clean(obj), indent=2) + "\n")
-    os.replace(tmp, path)
-
-
-def _clean(v):
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, (np.floating, float)):
-        f = float(v)
-        return f if math.isfinite(f) else None
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.bool_):
-        return bool(v)
-    return v
+    jsonfile.write_json(path, obj, indent=2)

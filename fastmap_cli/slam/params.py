@@ -265,7 +265,8 @@ class SlamParams:
             "map.fade": 0 < self.map.fade <= 1, "filter.resample_ess": self.filter.resample_ess <= 1,
             "filter.likelihood_power": self.filter.likelihood_power > 0, "ir.max_range": self.ir.max_range > 0,
             "sonar.max_range": self.sonar.max_range > 0, "ir.outlier": self.ir.outlier < 1,
-            "sonar.outlier": self.sonar.outlier < 1, "sonar.cone_half_angle_deg": 0 < self.sonar.cone_half_angle_deg < 89,
+            "sonar.outlier": self.sonar.outlier < 1,
+            "sonar.cone_half_angle_deg": 0 < self.sonar.cone_half_angle_deg < 89,
             "map.size": self.map.size > 0, "output.top_maps": self.output.top_maps >= 1,
         }
         for key, ok in checks.items():

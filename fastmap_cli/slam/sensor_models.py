@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from fastmap_cli.robot_description import sensors_of_kind
-from fastmap_cli.slam import observation as ob
 from fastmap_cli.conversions import ir_adc_to_metres, sonar_ticks_to_metres
+from fastmap_cli.robot_description import sensor_mounts
+from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam.params import IrParams, SonarParams
 
 
@@ -65,10 +65,7 @@ def fan_half_angle(r, p: SonarParams):
     return np.clip(half, math.radians(p.fan_min_half_deg), math.radians(p.fan_max_half_deg))
 
 
-def mounts(description: dict, kind: str) -> np.ndarray:
-    """(n, 3) sensor mounts (x, y, yaw) in the robot frame, in channel order."""
-    rows = [(s["x"], s["y"], s["yaw"]) for s in sensors_of_kind(description, kind)]
-    return np.asarray(rows, np.float64).reshape(-1, 3)
+mounts = sensor_mounts  # the old name, still called by slam/run.py
 
 
 def ir_rows(sensor_idx, ranges, slots, ir_mounts: np.ndarray, p: IrParams) -> np.ndarray:
@@ -106,22 +103,4 @@ def sonar_rows(sensor_idx, ranges, slots, us_mounts: np.ndarray, p: SonarParams)
     rows[:, ob.B_STOP_W] = p.stop_weight
     rows[:, ob.B_EPS] = p.outlier
     rows[:, ob.B_UNIFORM] = 1.0 / p.max_range
-    return rows
-
-
-def line_rows(mount_xyyaw: np.ndarray, ranges, slots, sigma, max_range: float, outlier: float,
-              free_weight: float = 1.0, stop_weight: float = 1.0) -> np.ndarray:
-    """Beam rows for generic single-line range readings (e.g. a laser), mounts (k, 3)."""
-    ranges = np.asarray(ranges, np.float64)
-    rows = np.zeros((len(ranges), ob.BEAM_FIELDS))
-    rows[:, ob.B_KIND] = ob.KIND_LINE
-    rows[:, ob.B_SLOT] = slots
-    rows[:, ob.B_MX:ob.B_YAW + 1] = mount_xyyaw
-    rows[:, ob.B_RANGE] = ranges
-    rows[:, ob.B_SIGMA] = sigma
-    rows[:, ob.B_LINES] = 1
-    rows[:, ob.B_FREE_W] = free_weight
-    rows[:, ob.B_STOP_W] = stop_weight
-    rows[:, ob.B_EPS] = outlier
-    rows[:, ob.B_UNIFORM] = 1.0 / max_range
     return rows

@@ -19,7 +19,7 @@ from fastmap_cli.overrides import apply_overrides
 
 
 @dataclass
-class IrParams:
+class SimIrParams:
     """Sharp GP2D12 model (thesis 2.2).
 
     ADC from distance: the inverse of the thesis fit ``distance_mm = fit_a / (adc - fit_b)``;
@@ -61,7 +61,7 @@ class IrParams:
 
 
 @dataclass
-class SonarParams:
+class SimSonarParams:
     """Devantech SRF04 model (thesis 2.3).
 
     The cone's reach at off-axis angle a is ``max_range * cos(pi/2 * a / half_angle)^cone_exponent``
@@ -101,7 +101,7 @@ class SonarParams:
 
 
 @dataclass
-class MotionParams:
+class SimMotionParams:
     """Omni-wheel motion (thesis 5.2, defs.h ROBOT_MOVE_DEV_SIM / ROBOT_TURN_DEV_SIM = 5 %).
 
     Each motion command is executed with its own error, drawn once per command: the
@@ -126,9 +126,9 @@ class MotionParams:
 
 @dataclass
 class SimParams:
-    ir: IrParams = field(default_factory=IrParams)
-    sonar: SonarParams = field(default_factory=SonarParams)
-    motion: MotionParams = field(default_factory=MotionParams)
+    ir: SimIrParams = field(default_factory=SimIrParams)
+    sonar: SimSonarParams = field(default_factory=SimSonarParams)
+    motion: SimMotionParams = field(default_factory=SimMotionParams)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -178,7 +178,8 @@ class SimParams:
         positive = {"ir.beam_rays": self.ir.beam_rays, "ir.refresh_period": self.ir.refresh_period,
                     "ir.poll_period": self.ir.poll_period, "ir.median_of": self.ir.median_of,
                     "sonar.max_range": self.sonar.max_range, "sonar.half_angle_deg": self.sonar.half_angle_deg,
-                    "sonar.angle_step_deg": self.sonar.angle_step_deg, "sonar.speed_of_sound": self.sonar.speed_of_sound,
+                    "sonar.angle_step_deg": self.sonar.angle_step_deg,
+                    "sonar.speed_of_sound": self.sonar.speed_of_sound,
                     "sonar.tick_s": self.sonar.tick_s, "sonar.timeout": self.sonar.timeout,
                     "motion.substep": self.motion.substep, "ir.fit_a": self.ir.fit_a}
         for key, v in positive.items():
@@ -206,11 +207,12 @@ US_RANGE_NOISE, US_RANGE_SIGMA, US_SPECULAR, US_MULTIPATH, US_MULTIPATH_PROB = 1
 US_CROSSTALK, US_CROSSTALK_WINDOW, US_CROSSTALK_PROB, US_OUTLIERS, US_OUTLIER_RATE = 16, 17, 18, 19, 20
 US_NPARAMS = 21
 
-MO_NOISE, MO_TRANS, MO_ROT, MO_DRIFT, MO_DRIFT_OMEGA, MO_DRIFT_LAT, MO_COLLISIONS, MO_SUBSTEP, MO_BASE_RADIUS, MO_RADIUS = range(10)
+(MO_NOISE, MO_TRANS, MO_ROT, MO_DRIFT, MO_DRIFT_OMEGA, MO_DRIFT_LAT, MO_COLLISIONS, MO_SUBSTEP, MO_BASE_RADIUS,
+ MO_RADIUS) = range(10)
 MO_NPARAMS = 10
 
 
-def pack_ir(p: IrParams) -> np.ndarray:
+def pack_ir(p: SimIrParams) -> np.ndarray:
     a = np.zeros(IR_NPARAMS)
     a[[IR_FIT_A, IR_FIT_B, IR_BEAM_WIDTH, IR_BEAM_RAYS, IR_MAX_DETECT, IR_NO_DET_ADC]] = (
         p.fit_a, p.fit_b, p.beam_width, p.beam_rays, p.max_detect_range, p.no_detection_adc)
@@ -225,10 +227,11 @@ def pack_ir(p: IrParams) -> np.ndarray:
     return a
 
 
-def pack_sonar(p: SonarParams) -> np.ndarray:
+def pack_sonar(p: SimSonarParams) -> np.ndarray:
     a = np.zeros(US_NPARAMS)
     a[[US_MAX_RANGE, US_HALF_ANGLE, US_CONE_EXP, US_CONE, US_MIN_RANGE, US_ANGLE_STEP]] = (
-        p.max_range, math.radians(p.half_angle_deg), p.cone_exponent, p.cone, p.min_range, math.radians(p.angle_step_deg))
+        p.max_range, math.radians(p.half_angle_deg), p.cone_exponent, p.cone, p.min_range,
+        math.radians(p.angle_step_deg))
     a[[US_SOUND, US_TICK, US_TIMEOUT, US_RESET, US_SLOT]] = (p.speed_of_sound, p.tick_s, p.timeout, p.reset, p.slot)
     a[[US_RANGE_NOISE, US_RANGE_SIGMA, US_SPECULAR, US_MULTIPATH, US_MULTIPATH_PROB]] = (
         p.range_noise, p.range_sigma, p.specular, p.multipath, p.multipath_prob)
@@ -237,7 +240,7 @@ def pack_sonar(p: SonarParams) -> np.ndarray:
     return a
 
 
-def pack_motion(p: MotionParams, base_radius: float, robot_radius: float) -> np.ndarray:
+def pack_motion(p: SimMotionParams, base_radius: float, robot_radius: float) -> np.ndarray:
     a = np.zeros(MO_NPARAMS)
     a[:] = (p.noise, p.translation_noise, p.rotation_noise, p.drift, p.drift_omega_per_m,
             p.drift_lateral_per_m, p.collisions, p.substep, base_radius, robot_radius)

@@ -1,4 +1,4 @@
-"""Numba kernels of the Devantech SRF04 sonar model (thesis 2.3; parameters in params.SonarParams).
+"""Numba kernels of the Devantech SRF04 sonar model (thesis 2.3; parameters in params.SimSonarParams).
 
 ``p`` is the packed parameter array (:func:`fastmap_cli.devices.sim.params.pack_sonar`),
 ``mtab`` the per-material table (see ir_model). Distances in metres, times in seconds.
@@ -11,7 +11,13 @@ import math
 from numba import njit
 
 from fastmap_cli.devices.sim import params as P
-from fastmap_cli.devices.sim.geometry import faces_point, incidence_cos, point_segment_distance, ray_cast_groups, reflect
+from fastmap_cli.devices.sim.geometry import (
+    faces_point,
+    incidence_cos,
+    point_segment_distance,
+    ray_cast_groups,
+    reflect,
+)
 from fastmap_cli.devices.sim.rng import normal, uniform
 
 

@@ -25,8 +25,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fastmap_cli.slam.filters.resampling import (draw_distinct, effective_sample_size, log_normalise,
-                                                 low_variance_resample)
+from fastmap_cli.slam.filters.resampling import (
+    draw_distinct,
+    effective_sample_size,
+    log_normalise,
+    low_variance_resample,
+)
 from fastmap_cli.slam.params import FilterParams
 
 
