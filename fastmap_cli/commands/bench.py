@@ -34,22 +34,44 @@ def _numbers(option: str, text: str, kind):
               help="Readings per iteration: full = one of every sensor (6 sonar + 6 IR, repeating the last "
                    "when a sensor has no new one); latest = the new ones, latest per sensor; all = every new one.")
 @click.option("--json", "json_path", default=None, metavar="PATH", help="Also write the rows as JSON.")
-def command(particles, resolution, iterations, no_reference, reference_max_gb, log, readings, json_path):
+@click.option("--accuracy", is_flag=True,
+              help="Run the accuracy benchmark instead: ATE, map scores and loop closure on a fixed suite.")
+@click.option("--full", is_flag=True, help="With --accuracy: the whole grid (5 and 10 %% noise, 100 / 1,000 / "
+              "10,000 particles, with and without prior); hours on one core.")
+@click.option("--seeds", default="1,2,3,4,5", show_default=True, help="With --accuracy: seeds per row.")
+@click.option("--loop5", "loop5", default=None, metavar="LOOP5.log",
+              help="With --accuracy: the original DP-SLAM's loop5.log (its rows are left out without it).")
+@click.option("--courses", default=None, metavar="A,B",
+              help="With --accuracy: only these courses (default: all bundled).")
+@click.option("--set", "sets", multiple=True, metavar="GROUP.NAME=VALUE",
+              help="With --accuracy: SLAM parameter overrides for every run (repeatable).")
+@click.option("--workdir", default="bench-accuracy", show_default=True, type=click.Path(file_okay=False),
+              help="With --accuracy: where logs (reused between runs) and each run's output go.")
+def command(particles, resolution, iterations, no_reference, reference_max_gb, log, readings, json_path, accuracy,
+            full, seeds, loop5, courses, sets, workdir):
     """Seconds per DP-SLAM iteration (mean, p95), cells traced per second and peak memory.
 
     Runs the shared-grid filter and, at the same settings, the naive reference that keeps
     a grid per particle, on a fixed simulated assault-course log (5 % motion noise, 15 x
     15 m grid, one core). JIT compile time is excluded from the per-iteration figures and
     shown apart (numba caches it, so a second run does not pay it).
+
+    With --accuracy: the accuracy suite (every bundled course, 5 seeds, 1,000 particles with
+    the prior map; the long loop also without; loop5 at 50 and 1,000 particles when --loop5
+    is given), a table of ATE / dead reckoning, map scores and loop closure, and one line per
+    target, met or MISSED.
     """
+    if json_path is not None and not Path(json_path).resolve().parent.is_dir():
+        raise UserError(json_path, "directory does not exist")
+    if accuracy:
+        _accuracy(json_path, full, seeds, loop5, courses, sets, workdir)
+        return
     from fastmap_cli.slam.benchmark import format_table, run_table
 
     ns = _numbers("--particles", particles, int)
     res = _numbers("--resolution", resolution, float)
     if log is not None and not Path(log).exists():
         raise UserError(log, "no such file")
-    if json_path is not None and not Path(json_path).resolve().parent.is_dir():
-        raise UserError(json_path, "directory does not exist")
     if iterations == 1:
         raise UserError("--iterations", "need at least 2 iterations (or 0 for the whole log)")
     each = "the whole log" if iterations == 0 else f"{iterations} iterations"
@@ -60,3 +82,25 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
     click.echo(format_table(rows))
     if json_path:
         write_json(json_path, rows, indent=2)
+
+
+def _accuracy(json_path, full, seeds, loop5, courses, sets, workdir) -> None:
+    from fastmap_cli.slam.accuracy import bundled_courses, format_table, run_accuracy
+    from fastmap_cli.slam.params import SlamParams
+
+    seed_list = tuple(_numbers("--seeds", seeds, int))
+    if loop5 is not None and not Path(loop5).is_file():
+        raise UserError(loop5, "no such file (the original DP-SLAM's loop5.log)")
+    names = bundled_courses()
+    chosen = names if courses is None else [c.strip() for c in courses.split(",") if c.strip()]
+    unknown = [c for c in chosen if c not in names]
+    if unknown:
+        raise UserError("--courses", f"not bundled: {', '.join(unknown)} (bundled: {', '.join(names)})")
+    SlamParams().with_overrides(sets)  # a bad --set fails now, not an hour in
+    rows, lines = run_accuracy(Path(workdir), seed_list, full, Path(loop5) if loop5 else None, chosen, tuple(sets),
+                               progress=lambda s: click.echo(s, err=True))
+    click.echo(format_table(rows))
+    for line in lines:
+        click.echo(line)
+    if json_path:
+        write_json(json_path, {"rows": rows, "targets": lines}, indent=2)

@@ -51,24 +51,16 @@ def scan_consistency(poses: np.ndarray, beams_per_scan: list[np.ndarray], points
     return endpoint_score(occ, geo, points, threshold), occ
 
 
-def passes_over_start(xy: np.ndarray, tail: float = 0.08, near: float = 5.0) -> tuple[np.ndarray, np.ndarray] | None:
-    """Iteration indices of a first and a last pass over the same place of a path (K, 2) m.
-
-    The last pass is the final ``tail`` of the iterations (at least 10); the first pass is
-    every iteration of the first half whose pose is within ``near`` m of a last-pass pose.
-    None when the path does not come back to where it was in its first half.
+def passes_over_start(k: int, tail: float = 0.08) -> tuple[np.ndarray, np.ndarray] | None:
+    """Iteration indices of the first and the last pass of a run of k iterations that ends
+    where it began (a loop, as loop5): the first and the last ``tail`` of the iterations
+    (at least 10 each). The same indices for every trajectory of a log, so that SLAM and
+    odometry are compared on the same scans. None for runs too short to have two passes.
     """
-    k = len(xy)
-    n_last = max(10, int(round(tail * k)))
-    if k < 2 * n_last:
+    n = max(10, int(round(tail * k)))
+    if k < 3 * n:
         return None
-    last = np.arange(k - n_last, k)
-    half = xy[: k // 2]
-    d = np.hypot(half[:, None, 0] - xy[None, last, 0], half[:, None, 1] - xy[None, last, 1]).min(axis=1)
-    first = np.flatnonzero(d <= near)
-    if len(first) == 0:
-        return None
-    return first, last
+    return np.arange(n), np.arange(k - n, k)
 
 
 def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_of, geo: GridGeometry,
@@ -83,7 +75,7 @@ def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_
     ``closure_offset_deg`` are that shift, how far apart the estimate places the two passes
     (0 for a closed loop with single walls). Empty dict when the path has no such passes.
     """
-    passes = passes_over_start(np.asarray(poses)[:, :2])
+    passes = passes_over_start(len(poses))
     if passes is None:
         return {}
     first, last = passes
