@@ -367,27 +367,28 @@ def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held):
         p = merge_list[q]
         if alive[p] == 0 or nchild[p] != 1 or held[p] == 1:
             continue
-        c = first_child[p]
         if p == at.ROOT:
-            # the root's only child may itself have had a single child: repeat
-            while nchild[at.ROOT] == 1 and held[at.ROOT] == 0:
-                c = first_child[at.ROOT]
-                g.absorb_into_root(tables, pool, gstate, fheads, root, c)
-                at.adopt_children(T, c, at.ROOT)
-                at.unlink(T, c)
-                at.release(T, c)
-                if held[c] == 1:
-                    held[c] = 0
-                    held[at.ROOT] = 1
-                    for j in range(n):
-                        if new_node[j] == c:
-                            new_node[j] = at.ROOT
-        else:
-            while not g.absorb(tables, pool, gstate, fheads, c, p):
-                big = max(tables[1][c], tables[1][p], g.MIN_CLASS)
-                pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(8) << big)
-            at.take_place(T, c, p)
-            at.release(T, p)
+            continue  # folded below
+        c = first_child[p]
+        while not g.absorb(tables, pool, gstate, fheads, c, p):
+            big = max(tables[1][c], tables[1][p], g.MIN_CLASS)
+            pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(8) << big)
+        at.take_place(T, c, p)
+        at.release(T, p)
+    # the root's only child (however it came to be the only one) joins the root's dense
+    # arrays, so the trunk that all particles share is never laid again; repeat down a chain
+    while nchild[at.ROOT] == 1 and held[at.ROOT] == 0:
+        c = first_child[at.ROOT]
+        g.absorb_into_root(tables, pool, gstate, fheads, root, c)
+        at.adopt_children(T, c, at.ROOT)
+        at.unlink(T, c)
+        at.release(T, c)
+        if held[c] == 1:
+            held[c] = 0
+            held[at.ROOT] = 1
+            for j in range(n):
+                if new_node[j] == c:
+                    new_node[j] = at.ROOT
     for j in range(n):
         held[new_node[j]] = 0
     return pool

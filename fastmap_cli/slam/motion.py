@@ -35,10 +35,18 @@ class OmniMotion:
         self.params = params
         self.base_radius = float(base_radius)
 
-    def sample(self, poses: np.ndarray, it, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    def initial_drift(self, n: int, rng: np.random.Generator) -> None:
+        return None
+
+    def sample(self, poses: np.ndarray, it, rng: np.random.Generator,
+               drift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(end poses (M, 3), slot poses (M, S, 3)) for M start poses (M, 3)."""
         dt = it.t1 - it.t0
         vel = sample_velocities(it.motion, len(poses), dt, rng, self.params, self.base_radius)
+        if self.params.stall_probability > 0:
+            u = rng.random((len(poses), 2))
+            stalled = u[:, 0] < self.params.stall_probability
+            vel[stalled] *= u[stalled, 1:2]
         return move(poses, vel, dt, it.taus)
 
 

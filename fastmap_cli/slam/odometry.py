@@ -73,7 +73,8 @@ def sample_motion(poses: np.ndarray, delta, rng: np.random.Generator, p: Odometr
     return apply_delta(poses, delta[0] + s1 * z[:, 0], delta[1] + st * z[:, 1], delta[2] + s2 * z[:, 2])
 
 
-def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryParams) -> np.ndarray:
+def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryParams,
+               drift: np.ndarray | None = None) -> np.ndarray:
     """(N, 3) poses moved by DP-SLAM's C/D/T model (Eliazar & Parr, ``low.c``) for a delta.
 
     The odometry's distance ``d`` (m, signed along the heading) and turn ``t`` (rad) give the
@@ -81,7 +82,9 @@ def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryPa
     ``C = cdt_c_per_d d + cdt_c_per_t t`` and the turn ``T = cdt_t_per_d d + cdt_t_per_t t``:
     systematic drift terms (a robot whose odometry over-reports turns has ``cdt_t_per_t < 1``).
     Each is drawn with standard deviation ``|d| s_d + |t| s_t`` (floored); the position moves
-    along the mean of the old and new heading. Draws exactly 3 N standard normals.
+    along the mean of the old and new heading. ``drift`` (N, 2), when given, scales each
+    particle's d and t: its own calibration (``OdometryMotion.initial_drift``). Draws exactly
+    3 N standard normals.
     """
     poses = np.asarray(poses, np.float64)
     n = len(poses)
@@ -89,10 +92,13 @@ def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryPa
     d = trans * (1.0 if abs(rot1) <= np.pi / 2 else -1.0)
     t = float(wrap_angle(rot1 + rot2))
     ad, at = abs(d), abs(t)
+    if drift is not None:
+        d = d * drift[:, 0]
+        t = t * drift[:, 1]
     z = rng.standard_normal((n, 3))
-    sc = max(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, p.min_translation_sigma)
-    sd = max(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, p.min_translation_sigma)
-    st = max(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, p.min_rotation_sigma)
+    sc = np.maximum(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, p.min_translation_sigma)
+    sd = np.maximum(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, p.min_translation_sigma)
+    st = np.maximum(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, p.min_rotation_sigma)
     c = p.cdt_c_per_d * d + p.cdt_c_per_t * t + sc * z[:, 0]
     dd = p.cdt_d_per_d * d + p.cdt_d_per_t * t + sd * z[:, 1]
     tt = p.cdt_t_per_d * d + p.cdt_t_per_t * t + st * z[:, 2]
@@ -117,9 +123,23 @@ class OdometryMotion:
     def __init__(self, params: OdometryParams):
         self.params = params
 
-    def sample(self, poses: np.ndarray, it, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    def initial_drift(self, n: int, rng: np.random.Generator) -> np.ndarray | None:
+        """(n, 2) per-particle scales of the odometry's distance and turn, or None when off.
+
+        Each particle carries its own calibration, drawn once around 1 with standard
+        deviations ``drift_distance_sigma`` and ``drift_turn_sigma``; resampling keeps the
+        calibrations that explain the scans (DP-SLAM's per-particle drift terms).
+        """
+        p = self.params
+        if p.model != "cdt" or (p.drift_distance_sigma <= 0 and p.drift_turn_sigma <= 0):
+            return None
+        z = rng.standard_normal((n, 2))
+        return 1.0 + z * np.array([p.drift_distance_sigma, p.drift_turn_sigma])
+
+    def sample(self, poses: np.ndarray, it, rng: np.random.Generator,
+               drift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         if self.params.model == "cdt":
-            new = sample_cdt(poses, it.motion, rng, self.params)
+            new = sample_cdt(poses, it.motion, rng, self.params, drift)
         else:
             new = sample_motion(poses, it.motion, rng, self.params)
         return new, new[:, None, :]

@@ -42,6 +42,8 @@ class MotionParams:
     noise_scale: float = 1.5
     min_translation_sigma: float = 0.002   # m per tick, even when standing still
     min_rotation_sigma: float = 0.002      # rad per tick
+    stall_probability: float = 0.0         # share of particles that move only a uniform fraction (0..1)
+                                           # of their velocity this tick: a robot pinned or slipping
 
 
 @dataclass
@@ -125,6 +127,9 @@ class FilterParams:
     likelihood_power: float = 1.0     # weights use loglik * power: < 1 tempers correlated, peaky readings
     candidates: int = 1
     resample: str = "ess"
+    cull: float = 0.0                 # > 0 (candidates > 1): first score the lines only near their end
+    cull_window: float = 0.175        # points (m before the measured range), drop candidates whose
+                                      # tempered quick score is ``cull`` below the best, score the rest
 
 
 @dataclass
@@ -189,6 +194,8 @@ class OdometryParams:
     cdt_c_sigma_t: float = 2.2992 / 35.0
     cdt_t_sigma_d: float = 0.0008 * 35.0
     cdt_t_sigma_t: float = 0.1405
+    drift_distance_sigma: float = 0.0  # per-particle calibration of d and t (cdt only; 0 = off)
+    drift_turn_sigma: float = 0.0
 
 
 @dataclass
@@ -262,7 +269,9 @@ class SlamParams:
         checks = {
             "model.tweak_d": self.model.tweak_d > 0, "model.tweak_h": self.model.tweak_h > 0,
             "model.k_sigma": self.model.k_sigma > 0, "sonar.fan_lines": 1 <= self.sonar.fan_lines <= 64,
-            "map.fade": 0 < self.map.fade <= 1, "filter.resample_ess": self.filter.resample_ess <= 1,
+            "map.fade": 0 < self.map.fade <= 1,
+            "motion.stall_probability": self.motion.stall_probability <= 1,
+            "filter.resample_ess": self.filter.resample_ess <= 1,
             "filter.likelihood_power": self.filter.likelihood_power > 0, "ir.max_range": self.ir.max_range > 0,
             "sonar.max_range": self.sonar.max_range > 0, "ir.outlier": self.ir.outlier < 1,
             "sonar.outlier": self.sonar.outlier < 1,

@@ -31,7 +31,23 @@ from fastmap_cli.slam.filters.resampling import (
     log_normalise,
     low_variance_resample,
 )
+from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam.params import FilterParams
+
+
+def quick_beams(beams: np.ndarray, window: float) -> np.ndarray:
+    """The line readings of ``beams`` (B, BEAM_FIELDS) cut to their last ``window`` m.
+
+    A line starts at its mount and points along its yaw in the robot frame, so moving its
+    start ``r - window`` along itself (and shortening the range to match) is the same for
+    every pose: the quick score reads only the cells around the measured end point.
+    """
+    lines = beams[beams[:, ob.B_KIND] == ob.KIND_LINE].copy()
+    shift = np.maximum(lines[:, ob.B_RANGE] - window, 0.0)
+    lines[:, ob.B_MX] += shift * np.cos(lines[:, ob.B_YAW])
+    lines[:, ob.B_MY] += shift * np.sin(lines[:, ob.B_YAW])
+    lines[:, ob.B_RANGE] -= shift
+    return lines
 
 
 @dataclass
@@ -50,8 +66,9 @@ class StepStats:
 class ParticleFilter:
     """N particles (poses + log weights) whose maps live in ``dpmap`` (Shared or Naive).
 
-    ``motion`` proposes poses: ``motion.sample(poses (M, 3), iteration, rng) -> (end poses
-    (M, 3), slot poses (M, S, 3))`` (``motion.OmniMotion``, ``odometry.OdometryMotion``).
+    ``motion`` proposes poses: ``motion.sample(poses (M, 3), iteration, rng, drift) -> (end
+    poses (M, 3), slot poses (M, S, 3))`` (``motion.OmniMotion``, ``odometry.OdometryMotion``);
+    ``motion.initial_drift(N, rng)`` gives each particle its own motion calibration (or None).
     """
 
     def __init__(self, dpmap, start_pose, rng: np.random.Generator, motion, filter_params: FilterParams,
@@ -66,6 +83,7 @@ class ParticleFilter:
         k = int(filter_params.candidates)
         self.candidates = k
         self.children = np.full(self.n, k, np.int64)   # proposals per particle (candidate mode)
+        self.drift = motion.initial_drift(self.n, rng)   # (N, D) per-particle motion calibration, or None
         self.keep_history = keep_history
         self.hist_poses: list[np.ndarray] = []
         self.hist_parent: list[np.ndarray] = []
@@ -79,12 +97,19 @@ class ParticleFilter:
         t0 = time.perf_counter()
         if self.flat:
             parents = None
-            new_poses, slots = self.motion.sample(self.poses, it, self.rng)
+            drift = self.drift
+            new_poses, slots = self.motion.sample(self.poses, it, self.rng, drift)
         else:
             parents = np.repeat(np.arange(self.n), self.children)
-            new_poses, slots = self.motion.sample(self.poses[parents], it, self.rng)
-        loglik, best_line, inlier = self.map.evaluate(slots, it.beams, parents)
+            drift = None if self.drift is None else self.drift[parents]
+            new_poses, slots = self.motion.sample(self.poses[parents], it, self.rng, drift)
         power = self.fp.likelihood_power
+        if parents is not None and self.fp.cull > 0:
+            keep = self._quick_survivors(slots, it.beams, parents, power)
+            if keep is not None:
+                parents, new_poses, slots = parents[keep], new_poses[keep], slots[keep]
+                drift = None if drift is None else drift[keep]
+        loglik, best_line, inlier = self.map.evaluate(slots, it.beams, parents)
         underflow = not np.isfinite(np.max(loglik, initial=-np.inf)) if len(it.beams) else False
         if parents is None:
             logw = log_normalise(self.logw + power * loglik)
@@ -110,6 +135,8 @@ class ParticleFilter:
         parent_of = idx if parents is None else parents[idx]
         distinct = int(len(np.unique(parent_of)))
         self.poses = new_poses[idx]
+        if drift is not None:
+            self.drift = drift[idx]
         self.logw = new_logw
         pos = np.flatnonzero(idx == best_c)
         best_new = int(pos[0]) if len(pos) else int(np.argmax(self.logw))
@@ -120,6 +147,20 @@ class ParticleFilter:
                          best_pose=new_poses[best_c].copy(), best_log_weight=best_lw,
                          seconds=time.perf_counter() - t0, candidates=len(new_poses),
                          underflow=underflow)
+
+    def _quick_survivors(self, slots, beams, parents, power) -> np.ndarray | None:
+        """Indices of the candidates whose quick score is within ``cull`` of the best (DP-SLAM's
+        QuickScore pass), at least N of them; None when there are no lines to score quickly."""
+        quick = quick_beams(beams, self.fp.cull_window)
+        if len(quick) == 0:
+            return None
+        ql, _, _ = self.map.evaluate(slots, quick, parents)
+        ql = power * ql
+        keep = np.flatnonzero(ql >= np.max(ql) - self.fp.cull)
+        if len(keep) < self.n:
+            # N distinct particles must come out of resampling: keep the N quickest
+            keep = np.sort(np.argsort(-ql, kind="stable")[: self.n])
+        return keep
 
     def best_index(self) -> int:
         return int(np.argmax(self.logw))
