@@ -1,13 +1,26 @@
 """Where the bundled data lives: the JSON schemas and the course files.
 
-fastmap is installed editable from its checkout (see README), so the data folders are the
-checkout's own ``schemas/`` and ``courses/``.
+The top-level ``schemas/`` and ``courses/`` folders of the checkout are the source of truth.
+A wheel (``pip install .``) carries copies of them as package data, ``fastmap_cli/_data/``
+(``setup.py`` copies them at build time); an editable install or a plain checkout reads the
+checkout's folders. Both are found through :mod:`importlib.resources`.
 """
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-SCHEMAS_DIR = ROOT / "schemas"
-COURSES_DIR = ROOT / "courses"
+
+
+def data_dir(name: str) -> Path:
+    """The bundled folder ``name`` ("schemas" or "courses"): package data first, the checkout second."""
+    packaged = resources.files("fastmap_cli") / "_data" / name
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return ROOT / name
+
+
+SCHEMAS_DIR = data_dir("schemas")
+COURSES_DIR = data_dir("courses")
