@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import traceback
 
 import click
 
@@ -68,22 +69,30 @@ def cli(ctx: click.Context, debug: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: runs the CLI and maps user errors to one line and exit status 2."""
+    """Entry point: runs the CLI and maps user errors to one line and exit status 2.
+
+    ``--debug`` adds the traceback of a user error but keeps its exit status 2; a command
+    group run without a command (``fastmap``, ``fastmap --debug``, ``fastmap import``) prints
+    its usage, as click does.
+    """
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
     try:
-        cli.main(args=args, prog_name="fastmap", standalone_mode=False)
+        rc = cli.main(args=args, prog_name="fastmap", standalone_mode=False)
     except UserError as exc:
         if debug:
-            raise
+            traceback.print_exc()
         click.echo(f"fastmap: error: {exc.one_line()}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
         click.echo("fastmap: aborted", err=True)
         sys.exit(130)
     except click.ClickException as exc:
+        if _is_missing_command(exc):
+            click.echo(exc.ctx.get_help(), err=True)
+            sys.exit(2)
         if debug:
-            raise
+            traceback.print_exc()
         click.echo(f"fastmap: error: {' '.join(exc.format_message().split())}", err=True)
         sys.exit(exc.exit_code if exc.exit_code != 1 else 2)
     except KeyboardInterrupt:
@@ -98,4 +107,13 @@ def main(argv: list[str] | None = None) -> None:
             raise
         click.echo(f"fastmap: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)", err=True)
         sys.exit(1)
-    sys.exit(0)
+    sys.exit(rc if isinstance(rc, int) else 0)
+
+
+def _is_missing_command(exc: click.ClickException) -> bool:
+    """A group called without a subcommand: click's no-args help, or 'Missing command' after options."""
+    ctx = getattr(exc, "ctx", None)
+    if ctx is None or not isinstance(ctx.command, click.Group):
+        return False
+    no_args = getattr(click.exceptions, "NoArgsIsHelpError", None)
+    return (no_args is not None and isinstance(exc, no_args)) or exc.format_message().startswith("Missing command")

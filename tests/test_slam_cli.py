@@ -31,7 +31,7 @@ def test_slam_writes_results(sim_logs, tmp_path):
                 "particles", "iterations", "seconds_per_iteration_mean", "seconds_per_iteration_p95",
                 "peak_memory_mb", "changed_objects"):
         assert key in metrics, key
-    assert "ATE" in stdout + err
+    assert stdout + err == ""  # -q: no progress and no summary line (issue 14)
     r = LogReader(out / "result.mcap")
     counts = r.counts()
     n = metrics["iterations"]

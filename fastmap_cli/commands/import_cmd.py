@@ -35,7 +35,7 @@ def dpslam(log: Path, output: Path, max_range: float, skip_bad: bool) -> None:
     at t = k * 0.1 s.
 
     \b
-      fastmap import dpslam ../shared/data/dpslam-loop5.log -o loop5.mcap
+      fastmap import dpslam loop5.log -o loop5.mcap
     """
     if not (math.isfinite(max_range) and max_range > 0.0):
         raise UserError("--max-range", f"must be a positive number of metres, got {max_range}")

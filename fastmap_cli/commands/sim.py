@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import click
 
+from fastmap_cli.param_list import list_params_option
+
 EPILOG = """\b
 Examples:
   fastmap sim courses/assault.yaml -o run.mcap --seed 3
   fastmap sim assault -o clean.mcap --noise-free
   fastmap sim alternative -o run.mcap --set sonar.outlier_rate=0.05 --set motion.drift_omega_per_m=-0.08
-Parameter groups for --set: ir, sonar, motion (see fastmap_cli/devices/sim/params.py).
+Parameter groups for --set: ir, sonar, motion (`fastmap sim --list-params` lists every parameter).
 """
 
 
@@ -24,6 +26,7 @@ Parameter groups for --set: ir, sonar, motion (see fastmap_cli/devices/sim/param
 @click.option("--duration", type=float, default=None, metavar="S",
               help="Stop after S simulated seconds (default: when the last waypoint is reached).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress output.")
+@list_params_option(lambda: _sim_params_table(), "sim")
 def command(course, output, seed, noise_free, ideal, overrides, duration, quiet):
     """Drive the simulated thesis robot along COURSE's waypoints and record a raw log.
 
@@ -34,5 +37,15 @@ def command(course, output, seed, noise_free, ideal, overrides, duration, quiet)
     """
     from fastmap_cli.devices.sim.run import run_sim
 
+    if not quiet:
+        from fastmap_cli.jit_notice import SIM_KERNELS, notice
+
+        notice("sim", SIM_KERNELS, "10")
     run_sim(course, output, seed=seed, noise_free=noise_free, ideal=ideal, overrides=list(overrides),
             duration=duration, progress=None if quiet else "stderr")
+
+
+def _sim_params_table():
+    from fastmap_cli.devices.sim.params import SimParams
+
+    return SimParams(), ("ir", "sonar", "motion")

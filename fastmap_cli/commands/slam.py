@@ -8,6 +8,7 @@ from pathlib import Path
 
 import click
 
+from fastmap_cli.param_list import list_params_option
 from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, run_sweep_command, single_params, sweep_options
 
 
@@ -22,12 +23,13 @@ from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, run_sweep_
                    "'none' = start from an empty map, or a course file (its 'prior' section is used).")
 @click.option("--set", "sets", multiple=True, metavar="GROUP.NAME=V[,V...]",
               help="Override a model parameter (e.g. motion.translation_noise=0.05, map.fade=0.98); "
-                   "a comma list makes a sweep. Repeatable.")
+                   "a comma list makes a sweep. Repeatable. --list-params lists them all.")
 @click.option("--seed", default=0, show_default=True, type=int, help="Random seed (sweep jobs derive theirs from it).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
               help="Output folder: result.mcap, map.png, metrics.json (a sweep: one folder per job + summary.csv).")
-@click.option("-q", "--quiet", is_flag=True, help="No progress output.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress output and no summary line.")
 @sweep_options
+@list_params_option(lambda: _slam_params_table(), "slam")
 def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs, scheduler) -> None:
     """Run DP-SLAM on raw LOGS (from `fastmap sim` or `fastmap record`) offline.
 
@@ -53,8 +55,19 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
     from fastmap_cli.sweep.job import slam_params
 
     params = slam_params({**single_params(grid), "seed": seed})
+    if not quiet and logs[0].is_file():
+        from fastmap_cli.jit_notice import SLAM_KERNELS, notice
+
+        notice("slam", SLAM_KERNELS, "30")
     metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line())
-    _summary(metrics, output)
+    if not quiet:
+        _summary(metrics, output)
+
+
+def _slam_params_table():
+    from fastmap_cli.slam.params import SlamParams
+
+    return SlamParams(), SlamParams.GROUPS
 
 
 def _progress_line():

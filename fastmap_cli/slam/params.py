@@ -111,12 +111,16 @@ class MapParams:
 
 @dataclass
 class FilterParams:
+    """Resampling and the particle weights."""
+
     resample_ess: float = 0.5         # resample when ESS < resample_ess * N
     likelihood_power: float = 1.0     # weights use loglik * power: < 1 tempers correlated, peaky readings
 
 
 @dataclass
 class OutputParams:
+    """What result.mcap and map.png hold, and the map metrics' region."""
+
     map_every: int = 25               # iterations between /slam/map messages (0: only at the end)
     particle_poses: int = 1000        # at most this many poses per /slam/particles message
     top_maps: int = 3
