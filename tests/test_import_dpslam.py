@@ -147,7 +147,7 @@ def _replace_token(index, value):
 MALFORMED = {
     "short laser": (18, _drop_last_range, 18, "Laser has 180 ranges, expected 181"),
     "long laser": (18, lambda ln: ln + " 1.0", 18, "Laser has 182 ranges, expected 181"),
-    "declared count": (18, lambda ln: "Laser 180 " + " ".join(ln.split()[2:-1]), 18, "declares 180 beams, expected 181"),
+    "declared count": (18, lambda ln: "Laser 180 " + " ".join(ln.split()[2:-1]), 18, "declares 180 beams, expected 181 like the file's earlier scans"),
     "count not integer": (18, _replace_token(1, "18x"), 18, "beam count is not a whole number"),
     "range not a number": (18, _replace_token(6, "0.7q"), 18, "Laser range 5 is not a number: '0.7q'"),
     "range nan": (18, _replace_token(3, "nan"), 18, "Laser range 2 is not a finite"),
@@ -298,3 +298,78 @@ def test_cli_bad_max_range(tmp_path, value):
     code, _, err = run(["import", "dpslam", str(EXCERPT), "-o", str(tmp_path / "r.mcap"), f"--max-range={value}"])
     assert code == 2
     assert err.startswith("fastmap: error: --max-range: ") and err.count("\n") == 1
+
+
+# ---------------------------------------------------------------------------- issue 14: beam layouts
+
+
+def _with_beams(lines: list[str], n: int) -> list[str]:
+    """The excerpt with every scan cut (or padded) to n beams."""
+    out = []
+    for ln in lines:
+        if ln.startswith("Laser"):
+            vals = ln.split()[2:]
+            vals = (vals * (n // len(vals) + 1))[:n]
+            ln = f"Laser {n} " + " ".join(vals)
+        out.append(ln)
+    return out
+
+
+@pytest.mark.parametrize("n, layout, first, last", [
+    (181, "auto", -90.0, 90.0), (180, "auto", -90.0, 89.0), (361, "auto", -90.0, 90.0),
+    (180, "ends", -90.0, 90.0), (181, "step", -90.0, 90.0 - 180.0 / 181),
+])
+def test_any_beam_count_with_its_layout_recorded(tmp_path, n, layout, first, last):
+    path = write_variant(tmp_path, _with_beams(excerpt_lines(), n))
+    out = tmp_path / "run.mcap"
+    dpslam.import_dpslam(path, out, layout=layout)
+    r = LogReader(out)
+    cal = r.metadata["robot"]["calibration"]["laser"]
+    assert cal["beams"] == n and cal["fov_deg"] == 180.0 and cal["layout"] in ("ends", "step")
+    assert math.degrees(cal["start_angle"]) == pytest.approx(first)
+    assert math.degrees(cal["end_angle"]) == pytest.approx(last)
+    msg = r.read_topic("/laser/scan")[0][1]
+    assert len(msg["ranges"]) == n and msg["end_angle"] == cal["end_angle"]
+
+
+def test_180_beams_map_with_slam(tmp_path):
+    path = write_variant(tmp_path, _with_beams(excerpt_lines(), 180))
+    assert run(["import", "dpslam", path, "-o", tmp_path / "r.mcap"])[0] == 0
+    code, _, err = run(["slam", tmp_path / "r.mcap", "--particles", "5", "-o", tmp_path / "o", "-q"])
+    assert code == 0, err
+
+
+def test_fov_option(tmp_path):
+    out = tmp_path / "run.mcap"
+    code, _, err = run(["import", "dpslam", EXCERPT, "-o", out, "--fov", "270"])
+    assert code == 0, err
+    cal = LogReader(out).metadata["robot"]["calibration"]["laser"]
+    assert math.degrees(cal["end_angle"]) == pytest.approx(135.0)
+    code, _, err = run(["import", "dpslam", EXCERPT, "-o", out, "--fov", "0"])
+    assert code == 2 and err.startswith("fastmap: error: --fov:")
+
+
+@pytest.mark.parametrize("token_index, value", [(1, "¹⁸¹"), (1, "１８１"), (4, "٣"), (3, "1_000")])
+def test_non_ascii_digits_and_underscores_are_one_line_errors(tmp_path, token_index, value):
+    lines = excerpt_lines()
+    target = 18 if token_index == 1 or token_index == 4 else 17
+    toks = lines[target - 1].split()
+    toks[token_index] = value
+    lines[target - 1] = " ".join(toks)
+    code, _, err = run(["import", "dpslam", write_variant(tmp_path, lines), "-o", tmp_path / "r.mcap"])
+    assert code == 2, err
+    assert err.count("\n") == 1 and f"line {target}:" in err and "internal" not in err
+
+
+def test_missing_schema_is_not_reported_as_cannot_write(tmp_path, monkeypatch):
+    from fastmap_cli.log import schemas
+
+    monkeypatch.setattr(schemas, "SCHEMAS_DIR", tmp_path / "no-schemas")
+    schemas.load_schema.cache_clear()
+    schemas._validator.cache_clear()
+    try:
+        with pytest.raises(OSError):
+            dpslam.import_dpslam(EXCERPT, tmp_path / "run.mcap")
+    finally:
+        schemas.load_schema.cache_clear()
+        schemas._validator.cache_clear()

@@ -5,6 +5,15 @@ The format is plain text, one record per line::
     Odometry x y theta          # metres, metres, radians, from an arbitrary start
     Laser 181 r1 r2 ... r181    # metres, beams from -90 to +90 degrees in 1-degree steps
 
+Any beam count is accepted (the first ``Laser`` line sets it for the file). The beams span
+the field of view ``fov_deg`` (default 180) centred on the robot's heading, laid out by
+:func:`beam_angles`: ``ends`` puts the first and last beam on the edges (181 beams:
+-90..+90 in 1-degree steps), ``step`` spaces ``fov / n`` from the first edge and leaves the
+last edge out (180 beams: -90..+89, the original code's convention), ``auto`` (default)
+picks ``ends`` for an odd count and ``step`` for an even one. The layout is recorded in the
+robot description (``calibration.laser``: ``beams``, ``start_angle``, ``end_angle``,
+``fov_deg``, ``layout``).
+
 Every ``Laser`` line belongs to the ``Odometry`` line just before it; together they are one
 scan. Blank lines are ignored. The logs carry no timestamps: scan ``k`` (0-based, counting
 the scans that were kept) is given ``t = k * SCAN_PERIOD`` seconds, and the ``source``
@@ -39,9 +48,10 @@ from fastmap_cli.errors import UserError
 from fastmap_cli.log import LogWriter, seconds_to_ns
 from fastmap_cli.log import foxglove
 
-N_BEAMS = 181
-START_ANGLE = -math.pi / 2  # rad, first beam (r1), to the robot's right
-END_ANGLE = math.pi / 2  # rad, last beam (r181), to the robot's left
+N_BEAMS = 181  # the usual count (SICK LMS, 1-degree steps)
+MAX_BEAMS = 100_000  # a sanity cap on the declared count
+DEFAULT_FOV_DEG = 180.0
+LAYOUTS = ("auto", "ends", "step")
 SCAN_PERIOD = 0.1  # s between synthesised scan times
 DEFAULT_MAX_RANGE = 8.183  # m, loop5's no-return plateau (SICK LMS 8 m mode)
 LASER_ID = "laser0"
@@ -68,7 +78,7 @@ class DpslamLog:
     """The scans of a DP-SLAM log.
 
     ``odometry`` (N, 3) float64: x (m), y (m), theta (rad) of scan i, as logged.
-    ``ranges`` (N, N_BEAMS) float64: metres, beam j at ``START_ANGLE + j * pi/180``.
+    ``ranges`` (N, B) float64: metres, B beams per scan (angles: :func:`beam_angles`).
     ``lines`` (N,) int64: the 1-based line number of each scan's ``Laser`` line.
     ``bad_lines``: lines skipped (only ever non-empty when parsed with ``skip_bad``).
     """
@@ -102,7 +112,10 @@ class _Bad(Exception):
 
 
 def _number(token: str, what: str) -> float:
+    # Python's float() also takes '1_000' and non-ASCII digits; a DP-SLAM log has neither.
     try:
+        if not token.isascii() or "_" in token:
+            raise ValueError
         value = float(token)
     except ValueError:
         raise _Bad(f"{what} is not a number: {token!r}") from None
@@ -119,21 +132,22 @@ def _parse_odometry(tokens: list[str]) -> tuple[float, float, float]:
     return x, y, theta
 
 
-def _parse_laser(tokens: list[str], n_beams: int) -> list[float]:
+def _parse_laser(tokens: list[str], n_beams: int | None) -> list[float]:
+    """The ranges of a ``Laser`` line; ``n_beams``: the count of the file's earlier scans (None: first)."""
     if len(tokens) < 2:
-        raise _Bad(f"Laser has no beam count, expected 'Laser {n_beams} r1..r{n_beams}'")
+        raise _Bad("Laser has no beam count, expected 'Laser N r1..rN'")
     count_token, values = tokens[1], tokens[2:]
-    if not count_token.isdigit():
-        raise _Bad(f"Laser beam count is not a whole number: {count_token!r}")
+    if not (count_token.isascii() and count_token.isdigit()):
+        shown = count_token if len(count_token) <= 20 else count_token[:20] + "..."
+        raise _Bad(f"Laser beam count is not a whole number: {shown!r}")
     count = int(count_token)
-    if count != n_beams:
-        raise _Bad(f"Laser declares {count} beams, expected {n_beams} (-90..+90 degrees in 1-degree steps)")
+    if not 1 <= count <= MAX_BEAMS:
+        raise _Bad(f"Laser declares {count} beams, expected 1..{MAX_BEAMS}")
+    if n_beams is not None and count != n_beams:
+        raise _Bad(f"Laser declares {count} beams, expected {n_beams} like the file's earlier scans")
     if len(values) != count:
         raise _Bad(f"Laser has {len(values)} ranges, expected {count}")
-    try:
-        ranges = [float(tok) for tok in values]
-    except ValueError:
-        ranges = [_number(tok, f"Laser range {j + 1}") for j, tok in enumerate(values)]
+    ranges = [_number(tok, f"Laser range {j + 1}") for j, tok in enumerate(values)]
     for j, r in enumerate(ranges):
         if not (math.isfinite(r) and r >= 0.0):  # rare: only then name the beam
             raise _Bad(f"Laser range {j + 1} is not a finite distance >= 0: {values[j]!r}")
@@ -141,7 +155,7 @@ def _parse_laser(tokens: list[str], n_beams: int) -> list[float]:
 
 
 def parse_lines(
-    lines: Iterable[str | bytes], source: str, *, skip_bad: bool = False, n_beams: int = N_BEAMS
+    lines: Iterable[str | bytes], source: str, *, skip_bad: bool = False, n_beams: int | None = None
 ) -> DpslamLog:
     """Parse DP-SLAM log lines (str, or bytes decoded as UTF-8).
 
@@ -149,7 +163,8 @@ def parse_lines(
     case it is listed in ``bad_lines`` and left out. Malformed means: a wrong number of
     values, a value that is not a number (or not finite, or a negative range), a ``Laser``
     with no ``Odometry`` before it, an ``Odometry`` not followed by its ``Laser``, or an
-    unknown keyword. When a ``Laser`` line is bad, its ``Odometry`` goes with it.
+    unknown keyword, or a beam count other than ``n_beams`` (None: the first scan's count).
+    When a ``Laser`` line is bad, its ``Odometry`` goes with it.
     """
     odometry: list[tuple[float, float, float]] = []
     scans: list[list[float]] = []
@@ -189,6 +204,7 @@ def parse_lines(
                     raise _Bad("Laser without its Odometry (no Odometry line since the previous scan)")
                 odometry.append(pending[1])
                 scans.append(ranges)
+                n_beams = len(ranges)
                 laser_lines.append(lineno)
                 pending = None
             else:
@@ -204,7 +220,7 @@ def parse_lines(
         raise UserError(source, f"no Odometry/Laser scans found{detail}")
     return DpslamLog(
         odometry=np.asarray(odometry, dtype=np.float64).reshape(-1, 3),
-        ranges=np.asarray(scans, dtype=np.float64).reshape(-1, n_beams),
+        ranges=np.asarray(scans, dtype=np.float64).reshape(len(scans), n_beams),
         lines=np.asarray(laser_lines, dtype=np.int64),
         bad_lines=bad,
     )
@@ -227,12 +243,37 @@ def read_log(path: str | os.PathLike, *, skip_bad: bool = False) -> DpslamLog:
 # ---------------------------------------------------------------------------- raw log
 
 
-def laser_robot(max_range: float, n_beams: int = N_BEAMS) -> dict:
+def beam_angles(n_beams: int, fov_deg: float = DEFAULT_FOV_DEG, layout: str = "auto") -> tuple[float, float, str]:
+    """(start_angle, end_angle) in rad of the first and last of ``n_beams`` beams, and the layout used.
+
+    The beams span ``fov_deg`` degrees centred on the heading. ``ends``: first and last beam
+    on the edges; ``step``: ``fov / n`` apart from the first edge, the last edge left out;
+    ``auto``: ``ends`` for an odd count (a beam on the axis), ``step`` for an even one.
+    """
+    if layout not in LAYOUTS:
+        raise UserError("--layout", f"must be one of {', '.join(LAYOUTS)} (got {layout!r})")
+    if not (math.isfinite(fov_deg) and 0.0 < fov_deg <= 360.0):
+        raise UserError("--fov", f"must be > 0 and <= 360 degrees (got {fov_deg})")
+    if layout == "auto":
+        layout = "ends" if n_beams % 2 == 1 else "step"
+    start = -math.radians(fov_deg) / 2.0
+    if n_beams == 1:
+        return 0.0, 0.0, layout
+    if layout == "ends":
+        return start, -start, layout
+    return start, start + math.radians(fov_deg) * (n_beams - 1) / n_beams, layout
+
+
+def laser_robot(max_range: float, n_beams: int = N_BEAMS, fov_deg: float = DEFAULT_FOV_DEG,
+                layout: str = "auto") -> dict:
     """The robot description of an imported laser log: one laser at the robot's origin.
 
     ``calibration.laser.max_range`` (m) is the no-return threshold: ``range >= max_range``
-    means the beam saw nothing. Motion is differential drive, known only from odometry.
+    means the beam saw nothing; ``beams``, ``start_angle``, ``end_angle`` (rad), ``fov_deg``
+    and ``layout`` give the beam angles (:func:`beam_angles`). Motion is differential drive,
+    known only from odometry.
     """
+    start_angle, end_angle, used_layout = beam_angles(n_beams, fov_deg, layout)
     return {
         "name": "dpslam-laser",
         "sensors": [dict(LASER_MOUNT)],
@@ -243,8 +284,10 @@ def laser_robot(max_range: float, n_beams: int = N_BEAMS) -> dict:
                 "max_range": float(max_range),
                 "min_range": 0.0,
                 "beams": int(n_beams),
-                "start_angle": START_ANGLE,
-                "end_angle": END_ANGLE,
+                "start_angle": start_angle,
+                "end_angle": end_angle,
+                "fov_deg": float(fov_deg),
+                "layout": used_layout,
                 "no_return": "range >= max_range",
             }
         },
@@ -273,14 +316,15 @@ def odom_message(t: float, pose: np.ndarray) -> dict:
     return {"t": float(t), "x": float(pose[0]), "y": float(pose[1]), "theta": float(pose[2])}
 
 
-def scan_message(t_ns: int, ranges: np.ndarray) -> dict:
-    """foxglove.LaserScan of one scan (ranges (N_BEAMS,) m; pose = laser mount in robot frame)."""
+def scan_message(t_ns: int, ranges: np.ndarray, start_angle: float, end_angle: float) -> dict:
+    """foxglove.LaserScan of one scan (ranges (B,) m, first and last beam at start/end_angle rad;
+    pose = laser mount in robot frame)."""
     return {
         "timestamp": foxglove.timestamp(t_ns),
         "frame_id": LASER_FRAME,
         "pose": foxglove.pose(LASER_MOUNT["x"], LASER_MOUNT["y"], LASER_MOUNT["yaw"]),
-        "start_angle": START_ANGLE,
-        "end_angle": END_ANGLE,
+        "start_angle": float(start_angle),
+        "end_angle": float(end_angle),
         "ranges": np.asarray(ranges, dtype=np.float64).tolist(),
         "intensities": [],
     }
@@ -292,6 +336,8 @@ def write_raw_log(
     *,
     max_range: float,
     file_name: str,
+    fov_deg: float = DEFAULT_FOV_DEG,
+    layout: str = "auto",
     progress: Callable[[int, int], None] | None = None,
 ) -> None:
     """Write ``log`` as a fastmap raw log at ``out_path``.
@@ -301,7 +347,9 @@ def write_raw_log(
     """
     out_path = Path(out_path)
     tmp = out_path.with_name(out_path.name + ".partial")
-    metadata = {"robot": laser_robot(max_range, log.ranges.shape[1]), "source": source_metadata(file_name, log, max_range)}
+    robot = laser_robot(max_range, log.ranges.shape[1], fov_deg, layout)
+    start_angle, end_angle = robot["calibration"]["laser"]["start_angle"], robot["calibration"]["laser"]["end_angle"]
+    metadata = {"robot": robot, "source": source_metadata(file_name, log, max_range)}
     n = len(log)
     try:
         # No timed flushes: the temp file is thrown away on failure anyway, and this way the
@@ -311,12 +359,14 @@ def write_raw_log(
                 t = k * SCAN_PERIOD
                 t_ns = seconds_to_ns(t)
                 writer.write(ODOM_TOPIC, t_ns, odom_message(t, log.odometry[k]))
-                writer.write(SCAN_TOPIC, t_ns, scan_message(t_ns, log.ranges[k]))
+                writer.write(SCAN_TOPIC, t_ns, scan_message(t_ns, log.ranges[k], start_angle, end_angle))
                 if progress is not None and (k + 1) % 500 == 0:
                     progress(k + 1, n)
         os.replace(tmp, out_path)
     except OSError as exc:
-        raise UserError(out_path, f"cannot write: {exc.strerror or exc}") from None
+        if exc.filename is not None and str(exc.filename) not in (str(tmp), str(out_path)):
+            raise  # not the output (e.g. a schema file missing): an internal error, not the user's
+        raise UserError(out_path, f"cannot write: {exc.strerror or exc}") from exc
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -330,11 +380,14 @@ def import_dpslam(
     *,
     max_range: float = DEFAULT_MAX_RANGE,
     skip_bad: bool = False,
+    fov_deg: float = DEFAULT_FOV_DEG,
+    layout: str = "auto",
     progress: Callable[[int, int], None] | None = None,
 ) -> ImportSummary:
     """Convert the DP-SLAM log at ``log_path`` to a raw log at ``out_path``.
 
-    ``max_range`` (m) is the no-return threshold stored in the robot description.
+    ``max_range`` (m) is the no-return threshold stored in the robot description;
+    ``fov_deg`` and ``layout`` place the beams (:func:`beam_angles`).
     """
     log_path, out_path = Path(log_path), Path(out_path)
     if not (math.isfinite(max_range) and max_range > 0.0):
@@ -345,8 +398,10 @@ def import_dpslam(
         raise UserError(out_path, "is a directory; give the output file name")
     if not out_path.parent.is_dir():
         raise UserError(out_path, f"directory {str(out_path.parent)!r} does not exist")
+    beam_angles(N_BEAMS, fov_deg, layout)  # option errors before reading the file
     log = read_log(log_path, skip_bad=skip_bad)
-    write_raw_log(log, out_path, max_range=max_range, file_name=log_path.name, progress=progress)
+    write_raw_log(log, out_path, max_range=max_range, file_name=log_path.name, fov_deg=fov_deg, layout=layout,
+                  progress=progress)
     return ImportSummary(
         output=out_path,
         scans=len(log),
