@@ -222,6 +222,9 @@ class Course:
 
 # ----------------------------------------------------------------------------- loading
 
+MAX_WORLD_M = 1000.0     # m, largest world extent
+MAX_DRIVE_S = 36000.0    # s, longest drive along the waypoints at the course speed
+
 
 def course_path(name_or_path: str | os.PathLike) -> Path:
     """A course file by path, or by bare name from the bundled ``courses/`` folder."""
@@ -248,18 +251,10 @@ def load_course(path: str | os.PathLike) -> Course:
 
 def parse_course(text: bytes | str, source: str = "course.yaml") -> Course:
     """Validate course YAML text (e.g. a log's ``course.yaml`` attachment) and build a Course."""
-    import yaml
+    from fastmap_cli.course_yaml import load_yaml
 
     raw = text.encode() if isinstance(text, str) else bytes(text)
-    try:
-        doc = yaml.safe_load(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise UserError(source, "not a text file (UTF-8 expected)") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise UserError(source, f"not valid YAML{where}: {problem}") from None
+    doc = load_yaml(raw, source)
     if not isinstance(doc, dict):
         raise UserError(source, "a course file must be a YAML mapping (name, world, objects, robot)")
     _validate_schema(doc, source)
@@ -354,7 +349,7 @@ def _make_object(d: dict) -> CourseObject:
 
 
 def _build(doc: dict, raw: bytes, source: str) -> Course:
-    from fastmap_cli.robot_description import alternative_robot, thesis_robot, with_overrides
+    from fastmap_cli.robot_description import alternative_robot, description_problem, thesis_robot, with_overrides
 
     def fail(field_path: str, what: str):
         raise UserError(source, f"field {field_path}: {what}")
@@ -365,6 +360,9 @@ def _build(doc: dict, raw: bytes, source: str) -> Course:
         fail("world.xmax", f"must be > world.xmin ({world[0]:g})")
     if world[3] <= world[1]:
         fail("world.ymax", f"must be > world.ymin ({world[1]:g})")
+    for axis, size in (("x", world[2] - world[0]), ("y", world[3] - world[1])):
+        if size > MAX_WORLD_M:
+            fail("world", f"is {size:g} m across in {axis}; at most {MAX_WORLD_M:g} m (a course for a small robot)")
 
     mats = dict(BUILTIN_MATERIALS)
     for name, over in (doc.get("materials") or {}).items():
@@ -403,6 +401,9 @@ def _build(doc: dict, raw: bytes, source: str) -> Course:
     r = doc["robot"]
     robot = alternative_robot() if r.get("variant", "thesis") == "alternative" else thesis_robot()
     robot = with_overrides(robot, r.get("overrides"))
+    problem = description_problem(robot)
+    if problem is not None:
+        fail(f"robot.overrides.{problem[0]}", problem[1])
     radius = float(robot.get("radius", 0.2))
     start = (float(r["start"]["x"]), float(r["start"]["y"]), float(r["start"]["theta"]))
     waypoints = np.array([[float(p[0]), float(p[1])] for p in r["waypoints"]], dtype=np.float64).reshape(-1, 2)
@@ -425,6 +426,11 @@ def _build(doc: dict, raw: bytes, source: str) -> Course:
     check_disc(start[0], start[1], "robot.start", "the start pose")
     for i, (x, y) in enumerate(waypoints):
         check_disc(float(x), float(y), f"robot.waypoints[{i}]", f"waypoint {i}")
+
+    path = np.vstack([np.asarray(start[:2])[None, :], waypoints])
+    drive_s = float(np.hypot(*np.diff(path, axis=0).T).sum()) / float(r.get("speed", 0.2))
+    if drive_s > MAX_DRIVE_S:
+        fail("robot.speed", f"the path takes {drive_s:.0f} s at {r.get('speed', 0.2):g} m/s; at most {MAX_DRIVE_S:.0f} s")
 
     prior_objects = _build_prior(doc.get("prior") or {}, objects, check_object, fail)
     return Course(

@@ -95,3 +95,31 @@ def with_overrides(description: dict, overrides: dict | None) -> dict:
 
     merge(out, overrides or {})
     return out
+
+
+def description_problem(description: dict) -> tuple[str, str] | None:
+    """The first inconsistency of a (course-overridden) description: ``(field, what is wrong)``.
+
+    The course schema bounds each value; this checks what spans fields: the wheel geometry
+    must be solvable, the pot coding ordered, each sensor range non-empty, and the robot must
+    carry at least one IR or sonar sensor.
+    """
+    import numpy as np
+
+    from fastmap_cli.kinematics import wheel_matrix
+
+    if np.linalg.cond(wheel_matrix(description)) > 1e6:
+        return "wheels.angles", "the three wheels cannot drive every motion (angles too close together)"
+    pots = description["pots"]
+    if not pots["stop"] < pots["max"]:
+        return "pots.stop", f"must be < pots.max ({pots['max']}) (got {pots['stop']})"
+    for kind in ("ir", "sonar"):
+        cal = description.get("calibration", {}).get(kind, {})
+        if "min_range" in cal and "max_range" in cal and not cal["min_range"] < cal["max_range"]:
+            return f"calibration.{kind}.min_range", f"must be < calibration.{kind}.max_range ({cal['max_range']:g})"
+    if not any(s["kind"] in ("ir", "sonar") for s in description["sensors"]):
+        return "sensors", "the robot needs at least one ir or sonar sensor"
+    ids = [s["id"] for s in description["sensors"]]
+    if len(set(ids)) != len(ids):
+        return "sensors", "sensor ids must be unique"
+    return None

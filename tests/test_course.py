@@ -160,7 +160,7 @@ _DELETE = object()
         (_set(("robot", "start"), {"x": 1.5, "y": 1.0, "theta": 0.0}), "field robot.start: the start pose (1.5, 1) is inside object 'cabinet_left'"),
         (_set(("robot", "start"), {"x": 1.9, "y": 1.0, "theta": 0.0}), "field robot.start: the robot (radius 0.2 m) at the start pose (1.9, 1) overlaps object 'cabinet_left'"),
         (_set(("robot", "waypoints", 1), [7.0, 1.0]), "field robot.waypoints[1]: waypoint 1 (7, 1) is outside the world"),
-        (_set(("robot", "speed"), 0), "field robot.speed: must be > 0"),
+        (_set(("robot", "speed"), 0), "field robot.speed: must be >= 0.02"),
         (_set(("objects", 1, "id"), "cabinet_left"), "field objects[1].id: duplicate id 'cabinet_left'"),
         (_set(("objects", 0, "center"), [0.1, 1.7]), "field objects[0]: object 'cabinet_left' reaches outside the world"),
         (_set(("prior",), {"moved": [{"id": "nope", "center": [1, 1]}]}), "field prior.moved[0].id: no object 'nope'"),

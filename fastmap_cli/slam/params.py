@@ -214,6 +214,8 @@ class SlamParams:
     def validate(self) -> None:
         if not isinstance(self.particles, int) or self.particles < 1:
             raise UserError("--particles", f"must be an integer >= 1 (got {self.particles})")
+        if not isinstance(self.seed, int) or not 0 <= self.seed < 2**63 - 1:
+            raise UserError("--seed", f"must be a whole number >= 0 (got {self.seed})")
         if not (self.resolution > 0 and math.isfinite(self.resolution)) or self.resolution > 1.0:
             raise UserError("--resolution", f"must be > 0 and <= 1 m (got {self.resolution})")
         for gname in self.GROUPS:

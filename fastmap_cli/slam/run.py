@@ -27,7 +27,7 @@ import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.kinematics import integrate_pose
-from fastmap_cli.slam import extract, metrics as mt, sensor_models as sm
+from fastmap_cli.slam import budget, extract, metrics as mt, sensor_models as sm
 from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
 from fastmap_cli.slam.filter import ParticleFilter
@@ -276,7 +276,7 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
     if not iterations:
         raise UserError(log_path, "log has no motion ticks to iterate over")
     dr = dead_reckoning(start, iterations)
-    geo = make_geometry(frame_course, start, np.vstack([start[None, :2], dr[:, :2]]), params)
+    geo = budget.checked_geometry(make_geometry, frame_course, start, np.vstack([start[None, :2], dr[:, :2]]), params, log_path)
     prior_d = prior_h = None
     if prior_course is not None:
         from fastmap_cli.slam.prior import prior_arrays
@@ -441,7 +441,7 @@ def run_laser_slam(log, params: SlamParams, outdir, progress: Callable[[int, int
     beams = [laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, params.laser) for k in range(len(odom))]
     deltas = odometry_deltas(odom)
     reach = float(np.max(log.ranges[used], initial=0.0)) + params.map.margin
-    geo = laser_geometry(odom[:, :2], reach, params.resolution)
+    geo = budget.checked_laser_geometry(laser_geometry, odom[:, :2], reach, params, log.path)
     outdir.mkdir(parents=True, exist_ok=True)
 
     jit_s = warm_up()

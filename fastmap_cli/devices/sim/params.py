@@ -184,6 +184,18 @@ class SimParams:
         for key, v in positive.items():
             if not v > 0:
                 raise UserError("--set", f"{key}: must be > 0 (got {v})")
+        # Bounds that keep a run's cost sane (each is a loop count or a time step of the physics).
+        bounds = {"ir.beam_rays": (self.ir.beam_rays, 1, 64), "ir.median_of": (self.ir.median_of, 1, 15),
+                  "ir.poll_period": (self.ir.poll_period, 1e-3, 1.0), "ir.refresh_period": (self.ir.refresh_period, 1e-3, 1.0),
+                  "sonar.angle_step_deg": (self.sonar.angle_step_deg, 0.1, 20.0),
+                  "sonar.timeout": (self.sonar.timeout, 1e-3, 1.0), "sonar.tick_s": (self.sonar.tick_s, 1e-6, 1e-2),
+                  "sonar.slot": (self.sonar.slot, 0.0, 1.0), "sonar.reset": (self.sonar.reset, 0.0, 1.0),
+                  "sonar.max_range": (self.sonar.max_range, 0.0, 20.0),
+                  "sonar.speed_of_sound": (self.sonar.speed_of_sound, 100.0, 2000.0),
+                  "motion.substep": (self.motion.substep, 1e-4, 0.1)}
+        for key, (v, lo, hi) in bounds.items():
+            if not lo <= v <= hi:
+                raise UserError("--set", f"{key}: must be between {lo:g} and {hi:g} (got {v:g})")
         if self.sonar.half_angle_deg >= 89.0:
             raise UserError("--set", f"sonar.half_angle_deg: must be < 89 (got {self.sonar.half_angle_deg})")
         if self.ir.median_of > 15:

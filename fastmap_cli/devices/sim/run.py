@@ -24,6 +24,7 @@ from fastmap_cli.errors import UserError
 from fastmap_cli.log import LogWriter
 
 FLUSH_EVERY_SIM_S = 60.0
+MAX_DURATION_S = 36000.0  # s simulated (10 h)
 
 
 def sim_params(noise_free: bool = False, ideal: bool = False, overrides=()) -> SimParams:
@@ -54,8 +55,8 @@ def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ide
     """Simulate ``course_path`` and write the raw log ``output``; returns a summary dict."""
     course = load_course(course_path)
     params = sim_params(noise_free, ideal, overrides)
-    if duration is not None and not duration > 0:
-        raise UserError("--duration", f"must be > 0 (got {duration})")
+    if duration is not None and not 0 < duration <= MAX_DURATION_S:
+        raise UserError("--duration", f"must be > 0 and <= {MAX_DURATION_S:g} s (got {duration})")
     out = Path(output)
     if out.is_dir():
         raise UserError(out, "is a directory; give the log file name, e.g. run.mcap")
