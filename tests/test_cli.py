@@ -57,7 +57,7 @@ def test_info_damaged_and_recover(tmp_path):
     data = (tmp_path / "a.mcap").read_bytes()
     (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
     code, out, err = run(["info", str(tmp_path / "cut.mcap")])
-    assert code == 0, err
+    assert code == 1, err  # issue 14: a damaged log exits 1, so scripts can check logs
     assert "DAMAGED" in out and "recoverable" in out
     code, out, err = run(["info", str(tmp_path / "cut.mcap"), "--recover", "-o", str(tmp_path / "fixed.mcap")])
     assert code == 0, err
@@ -91,7 +91,8 @@ def test_info_never_crashes_on_random_bytes(tmp_path, data):
     else:
         p.write_bytes(data)
     code, out, err = run(["info", str(p)])
-    assert code in (0, 2), err
+    assert code in (0, 1, 2), err  # 1: damaged (reported on stdout)
+    assert code != 1 or "DAMAGED" in out
     assert "Traceback" not in err and "internal error" not in err
     if code == 2:
         assert err.startswith(f"fastmap: error: {p}: ") and err.count("\n") == 1

@@ -16,8 +16,9 @@ from fastmap_cli.errors import UserError
 def command(log: Path, do_recover: bool, output: Path | None) -> None:
     """Summarise LOG: channels, message counts, duration, source and robot.
 
-    A damaged log (e.g. a recording that was killed) is reported with the number of
-    messages that can be recovered; `--recover -o FIXED.mcap` writes them to a new file.
+    A damaged log (e.g. a recording that was killed, a chunk or attachment failing its CRC)
+    is reported with the number of messages that can be recovered, and the exit status is 1;
+    `--recover -o FIXED.mcap` writes them, with the log's own schemas, to a new file.
 
     \b
       fastmap info run.mcap
@@ -38,3 +39,5 @@ def command(log: Path, do_recover: bool, output: Path | None) -> None:
             raise UserError(output, "refusing to overwrite the damaged input; choose another -o")
         n = recover(log, output)
         click.echo(f"recovered: {n} messages -> {output}")
+    elif reader.damaged:
+        click.get_current_context().exit(1)

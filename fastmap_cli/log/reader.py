@@ -18,6 +18,7 @@ from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Me
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from fastmap_cli.errors import UserError
+from fastmap_cli.log.integrity import bad_attachments
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -137,7 +138,17 @@ class LogReader:
                 self.metadata[md.name] = json.loads(md.metadata["json"])
             except (KeyError, ValueError):
                 self.metadata[md.name] = dict(md.metadata)
+        self._raw_metadata = [(md.name, dict(md.metadata)) for md in scan.metadata]
         self.attachments: dict[str, bytes] = {a.name: a.data for a in scan.attachments}
+        self._attachment_media = {a.name: a.media_type for a in scan.attachments}
+        altered = [name for name in bad_attachments(self.path) if name in self.attachments]
+        if altered:
+            # an altered attachment (e.g. the course used as truth) is not used at all
+            for name in altered:
+                del self.attachments[name]
+            self.damaged = True
+            why = f"attachment {', '.join(altered)} fails its CRC check (altered or corrupt; left out)"
+            self.error = why if self.error is None else f"{self.error}; {why}"
 
     @property
     def topics(self) -> list[str]:
@@ -164,7 +175,7 @@ class LogReader:
             if wanted is not None and topic not in wanted:
                 continue
             try:
-                yield topic, m.log_time, json.loads(m.data)
+                yield topic, m.log_time, json.loads(m.data, parse_constant=_no_constant)
             except ValueError as exc:
                 raise UserError(self.path, f"message on {topic} at {m.log_time} ns is not valid JSON: {exc}") from None
 
@@ -178,25 +189,51 @@ class LogReader:
             topic = self._topic_of[m.channel_id]
             yield topic, self.schema_of_topic.get(topic, ""), m.log_time, m.data
 
+    def channel_format(self, topic: str) -> tuple[str, str, bytes, str]:
+        """``(schema name, schema encoding, schema data, message encoding)`` of ``topic``, as stored."""
+        ch = next(c for c in self._channels.values() if c.topic == topic)
+        sch = self._schemas.get(ch.schema_id)
+        if sch is None:
+            return "", "", b"", ch.message_encoding
+        return sch.name, sch.encoding, bytes(sch.data), ch.message_encoding
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a JSON number")
+
 
 def recover(src: str | os.PathLike, dst: str | os.PathLike) -> int:
     """Write a complete, indexed copy of every recoverable message of ``src`` to ``dst``.
 
-    Returns the number of messages written. ``dst`` is written to a temporary name and
-    renamed at the end, so a failure never leaves a half-written file under ``dst``.
+    Messages, schemas, metadata and attachments are copied as stored (a log written by
+    another tool keeps its own schemas). Returns the number of messages written; UserError
+    when there is nothing to recover or ``dst`` cannot be written. ``dst`` is written to a
+    temporary name and renamed at the end, so a failure never leaves a half-written file.
     """
     from fastmap_cli.log.writer import LogWriter
 
     reader = LogReader(src)
+    if len(reader) == 0:
+        raise UserError(src, "no recoverable messages; nothing written")
     dst = Path(dst)
+    if dst.is_dir():
+        raise UserError(dst, "is a directory; give the repaired log's file name, e.g. fixed.mcap")
+    if not dst.parent.is_dir():
+        raise UserError(dst, f"directory {str(dst.parent)!r} does not exist")
     tmp = dst.with_name(dst.name + ".partial")
     n = 0
     try:
-        with LogWriter(tmp, metadata=reader.metadata, attachments=reader.attachments) as w:
-            for topic, schema, t, data in reader.raw_messages():
-                w.write(topic, t, json.loads(data), schema=schema or None)
+        with LogWriter(tmp) as w:
+            for name, data in reader._raw_metadata:
+                w.add_raw_metadata(name, data)
+            for name, data in reader.attachments.items():
+                w.add_attachment(name, data, media_type=reader._attachment_media.get(name, "application/octet-stream"))
+            for topic, _, t, data in reader.raw_messages():
+                w.write_raw(topic, t, data, reader.channel_format(topic))
                 n += 1
         os.replace(tmp, dst)
+    except OSError as exc:
+        raise UserError(dst, f"cannot write: {exc.strerror or exc}") from exc
     finally:
         if tmp.exists():
             tmp.unlink()

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import threading
+import zlib
 import time
 from pathlib import Path
 
@@ -101,6 +102,30 @@ class LogWriter:
         )
         if time.monotonic() - self._last_flush >= self._flush_interval_s:
             self.flush()
+
+    def write_raw(self, topic: str, log_time_ns: int, data: bytes, channel_format: tuple[str, str, bytes, str]) -> None:
+        """Append already-encoded ``data`` on ``topic``, registering the channel with
+        ``channel_format`` = (schema name, schema encoding, schema data, message encoding)
+        as another file stored it (``LogReader.channel_format``; used to copy logs)."""
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            name, encoding, schema_data, message_encoding = channel_format
+            key = f"{name}\0{encoding}\0{zlib.crc32(schema_data)}"
+            schema_id = self._schemas.get(key)
+            if schema_id is None:
+                schema_id = self._writer.register_schema(name=name, encoding=encoding, data=schema_data) if name else 0
+                self._schemas[key] = schema_id
+            channel_id = self._writer.register_channel(topic=topic, message_encoding=message_encoding, schema_id=schema_id)
+            self._channels[topic] = channel_id
+            self._sequence[topic] = 0
+        seq = self._sequence[topic]
+        self._sequence[topic] = seq + 1
+        t = int(log_time_ns)
+        self._writer.add_message(channel_id=channel_id, log_time=t, data=bytes(data), publish_time=t, sequence=seq)
+
+    def add_raw_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record as another file stored it (string -> string)."""
+        self._writer.add_metadata(name=name, data=dict(data))
 
     def add_metadata(self, name: str, value: dict) -> None:
         self._writer.add_metadata(name=name, data={"json": json.dumps(value)})
