@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -51,15 +52,18 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
                           progress=not quiet)
         return
 
+    from fastmap_cli.outputs import check_output_dir, writing
     from fastmap_cli.slam.run import run_slam
     from fastmap_cli.sweep.job import slam_params
 
     params = slam_params({**single_params(grid), "seed": seed})
+    check_output_dir(output)
     if not quiet and logs[0].is_file():
         from fastmap_cli.jit_notice import SLAM_KERNELS, notice
 
         notice("slam", SLAM_KERNELS, "30")
-    metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line())
+    with writing(output):
+        metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line())
     if not quiet:
         _summary(metrics, output)
 
@@ -93,7 +97,8 @@ def _summary(metrics: dict, output: Path) -> None:
     if metrics.get("ate_m") is not None:
         parts.append(f"ATE {metrics['ate_m']:.3f} m (dead reckoning {metrics.get('dead_reckoning_ate_m', float('nan')):.3f} m)")
     if metrics.get("map_f1") is not None:
-        parts.append(f"map F1 {metrics['map_f1']:.2f}")
+        f1 = metrics["map_f1"]
+        parts.append(f"map F1 {f1:.2f}" if math.isfinite(f1) else "map F1 n/a (no mapped cells near the path)")
     if metrics.get("scan_consistency") is not None:
         parts.append(f"scan consistency {metrics['scan_consistency']:.3f} "
                      f"(odometry {metrics.get('odometry_scan_consistency', float('nan')):.3f})")

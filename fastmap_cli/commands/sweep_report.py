@@ -29,6 +29,10 @@ def command(sweep_dir: str, sort_key: str, desc: bool, columns: str | None, plot
     from fastmap_cli.sweep.report import default_columns, format_table, plot_sweep, sort_rows
     from fastmap_cli.sweep.summary import read_summary
 
+    if plot_path:
+        from fastmap_cli.outputs import check_output_file
+
+        check_output_file(plot_path)
     all_columns, rows, sweep = read_summary(sweep_dir)
     if sort_key == "ate_m" and "ate_m" not in all_columns:
         sort_key = "job_id"  # the default metric is absent (e.g. logs without truth)
@@ -50,5 +54,8 @@ def command(sweep_dir: str, sort_key: str, desc: bool, columns: str | None, plot
     if plot_path:
         if x_key not in all_columns:
             raise UserError("--x", f"no column {x_key!r} in this sweep")
-        out = plot_sweep(rows, sweep, plot_path, x=x_key)
+        from fastmap_cli.outputs import writing
+
+        with writing(plot_path):
+            out = plot_sweep(rows, sweep, plot_path, x=x_key)
         click.echo(f"plot: {out}", err=True)

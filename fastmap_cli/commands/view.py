@@ -38,6 +38,11 @@ the picture is rendered.
 @click.option("--png", type=click.Path(path_type=Path), default=None, metavar="OUT.png",
               help="Render the final map with trajectories to a PNG (as `fastmap slam` writes map.png).")
 def command(files: tuple[Path, ...], save: Path | None, particle: int | None, png: Path | None) -> None:
+    from fastmap_cli.outputs import check_output_file, writing
     from fastmap_cli.viewer.session import run_view
 
-    run_view(list(files), save=save, particle=particle, png=png)
+    outs = [out for out in (save, png) if out is not None]
+    for out in outs:
+        check_output_file(out)
+    with writing(*outs):
+        run_view(list(files), save=save, particle=particle, png=png)

@@ -27,7 +27,7 @@ import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.kinematics import integrate_pose
-from fastmap_cli.slam import budget, extract, metrics as mt, sensor_models as sm
+from fastmap_cli.slam import budget, extract, log_checks, metrics as mt, sensor_models as sm
 from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
 from fastmap_cli.slam.filter import ParticleFilter
@@ -260,6 +260,7 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
     from fastmap_cli.slam import laser
 
     reader = LogReader(log_path)
+    log_checks.check_reader(reader, log_path)
     if laser.is_laser_description(reader.metadata.get("robot")):
         return run_laser_slam(laser.read_laser_log(log_path, reader), params, outdir, progress)
     data = read_log(log_path)
