@@ -13,7 +13,8 @@ J-process pool would do the same work, but when one of its processes dies it bre
 whole and kills every job in flight; with one process per executor, a death fails exactly
 the job that was running there, and that slot starts a fresh process for the next job.
 Worker processes start with the ``spawn`` method (no fork of a threaded parent) and are
-reused across jobs, so numba compiles (or loads its cache) once per worker.
+reused across jobs, so numba compiles (or loads its cache) once per worker; each exits when
+its parent dies (``watchdog.exit_with_parent``), even of SIGKILL.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Callable
 
 from fastmap_cli.errors import UserError
+from fastmap_cli.sweep.watchdog import exit_with_parent
 
 
 class WorkerDied(Exception):
@@ -96,7 +98,8 @@ class _Slot:
             if self._killed:
                 raise cf.CancelledError()
             if self._executor is None:
-                self._executor = cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"))
+                self._executor = cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"),
+                                                        initializer=exit_with_parent, initargs=(os.getpid(),))
                 self._process = None
             executor = self._executor
             future = executor.submit(fn, *args)
