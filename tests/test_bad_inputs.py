@@ -155,3 +155,12 @@ def test_huge_odometry_in_a_laser_log(tmp_path):
     assert run(["import", "dpslam", tmp_path / "big.log", "-o", tmp_path / "big.mcap"])[0] == 0
     err = _one_line_error(["slam", tmp_path / "big.mcap", "-o", tmp_path / "o", "-q"], str(tmp_path / "big.mcap"))
     assert "odometry spans" in err
+
+
+@pytest.mark.parametrize("options, source", [
+    (["--particles", "1000000000"], "--particles"),
+    (["--resolution", "1e-6"], "--resolution"),
+    (["--resolution", "nan"], "--resolution"),
+])
+def test_bench_refuses_what_does_not_fit(options, source):
+    _one_line_error(["bench", *options], source)

@@ -21,6 +21,19 @@ def _numbers(option: str, text: str, kind):
     return values
 
 
+def _check_budget(ns: list[int], res: list[float]) -> None:
+    """UserError for a grid or a particle count the machine cannot hold (slam/budget.py)."""
+    from fastmap_cli.slam import budget
+    from fastmap_cli.slam.benchmark import MAP_SIZE
+
+    for r in res:
+        if not r <= 1.0 or (MAP_SIZE / r) ** 2 > budget.MAX_CELLS:
+            raise UserError("--resolution", f"{r:g} m: must be <= 1 m and give at most {budget.MAX_CELLS:,} cells "
+                                            f"over the {MAP_SIZE:g} m grid")
+    for n in ns:
+        budget.check_memory(n, int((MAP_SIZE / min(res)) ** 2))
+
+
 @click.command("bench")
 @click.option("--particles", default="10,100,1000,10000", show_default=True, help="Particle counts (comma-separated).")
 @click.option("--resolution", default="0.05,0.1", show_default=True, help="Cell sizes in metres (comma-separated).")
@@ -47,6 +60,7 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
 
     ns = _numbers("--particles", particles, int)
     res = _numbers("--resolution", resolution, float)
+    _check_budget(ns, res)
     if log is not None and not Path(log).exists():
         raise UserError(log, "no such file")
     if json_path is not None and not Path(json_path).resolve().parent.is_dir():
