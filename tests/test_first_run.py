@@ -62,3 +62,12 @@ def test_jit_notice_names_cold_kernels(tmp_path, monkeypatch, capsys):
 def test_bundled_data_found():
     assert (paths.SCHEMAS_DIR / "course.schema.json").is_file()
     assert (paths.COURSES_DIR / "corridor.yaml").is_file()
+
+
+def test_quiet_sweep_prints_nothing(tmp_path):
+    code, _, err = run(["sim", "corridor", "-o", tmp_path / "r.mcap", "--duration", "1", "-q"])
+    assert code == 0, err
+    code, out, err = run(["slam", tmp_path / "r.mcap", "--particles", "2,3", "-o", tmp_path / "sw", "-q", "--jobs", "1"])
+    assert code == 0, err
+    assert out == "" and err == ""
+    assert (tmp_path / "sw" / "summary.csv").exists()

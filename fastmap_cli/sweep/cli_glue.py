@@ -99,7 +99,8 @@ def run_sweep_command(logs: Sequence[str], grid: SweepGrid, outdir: str | os.Pat
                       jobs: int | None = None, scheduler: str | None = None, seed: int = 0,
                       validate: Callable[[dict[str, Any]], None] | None = None, job_fn=None,
                       progress: bool = True):
-    """Run the sweep with a progress bar on stderr and a closing line; returns the SweepResult.
+    """Run the sweep with a progress bar on stderr and a closing line (neither without
+    ``progress``); returns the SweepResult.
 
     Raises UserError (exit 2) after writing the summary if any job failed, so scripts notice;
     rerunning the same command retries only the failed and missing jobs.
@@ -117,8 +118,9 @@ def run_sweep_command(logs: Sequence[str], grid: SweepGrid, outdir: str | os.Pat
         parts.append(f"{result.skipped} already complete")
     if result.failed:
         parts.append(f"{result.failed} failed")
-    click.echo(f"sweep: {result.total} jobs ({', '.join(parts)}) in {result.seconds:.1f} s; "
-               f"table: {result.summary_csv} (fastmap sweep-report {result.outdir})", err=True)
+    if progress:  # -q: no closing line either
+        click.echo(f"sweep: {result.total} jobs ({', '.join(parts)}) in {result.seconds:.1f} s; "
+                   f"table: {result.summary_csv} (fastmap sweep-report {result.outdir})", err=True)
     sys.stderr.flush()
     if result.failed:
         first = next(r for r in result.rows if r["status"] == "failed")
