@@ -175,3 +175,32 @@ def test_fuzz_slam_options(sim_log, tmp_path, particles, resolution, seed, key, 
 def test_fuzz_sim_options(tmp_path, key, value, seed, duration):
     check(["sim", "corridor", "-o", tmp_path / "r.mcap", "--set", f"{key}={value}", "--seed", seed,
            "--duration", duration, "-q"])
+
+
+# ----------------------------------------------------------------------------- results (fastmap view)
+
+
+@pytest.fixture(scope="module")
+def result_dir(sim_log):
+    out = sim_log.parent / "o"
+    code, _, err = run(["slam", sim_log, "--particles", "3", "-o", out, "-q"])
+    assert code == 0, err
+    return out
+
+
+@settings(FUZZ, max_examples=25)
+@given(topic=st.sampled_from(["/slam/map", "/slam/pose", "/slam/particles", "/slam/stats", "/slam/top_maps/0"]),
+       index=st.integers(0, 5),
+       field=st.sampled_from(["column_count", "cell_size", "data", "fields", "pose", "timestamp", "poses",
+                              "row_stride", "iteration", "ess"]),
+       value=st.sampled_from(NASTY_JSON + [10**9, "AAAA"]))
+def test_fuzz_view_results(sim_log, result_dir, tmp_path, topic, index, field, value):
+    def edit(k, text):
+        if k != index:
+            return text
+        msg = json.loads(text)
+        msg[field] = value
+        return json.dumps(msg)
+
+    bad = mutate(result_dir / "result.mcap", tmp_path / "m.mcap", topic, edit)
+    check(["view", bad, sim_log, "--png", tmp_path / "x.png"])

@@ -9,33 +9,12 @@ times), its ``t`` must be at most :data:`MAX_T` s, and a ``/us/ticks`` message n
 
 from __future__ import annotations
 
-import functools
-
 from fastmap_cli.errors import UserError
+from fastmap_cli.log.validate import check_messages as _check_messages
+from fastmap_cli.log.validate import problem as _first_error
 
 MAX_T = 1e7  # s (115 days): a later time is a corrupt field, and would blow up the grids
 RAW_TOPICS = ("/ir/adc", "/us/ticks", "/motor/pots", "/truth/pose", "/odom/pose", "/laser/scan")
-
-
-@functools.lru_cache(maxsize=None)
-def _validator(schema_name: str):
-    import jsonschema
-
-    from fastmap_cli.log.schemas import load_schema
-
-    schema = load_schema(schema_name)
-    return jsonschema.validators.validator_for(schema)(schema)
-
-
-def _first_error(schema_name: str, value) -> str | None:
-    import jsonschema
-
-    errors = list(_validator(schema_name).iter_errors(value))
-    if not errors:
-        return None
-    e = jsonschema.exceptions.best_match(errors)
-    where = ".".join(str(p) for p in e.absolute_path) or "(top level)"
-    return f"{where}: {' '.join(e.message.split())[:160]}"
 
 
 def check_robot(desc, source) -> None:
@@ -60,19 +39,16 @@ def check_robot(desc, source) -> None:
 
 def check_messages(reader, source) -> None:
     """UserError(source, ...) for the first raw-channel message the SLAM could not use."""
-    from fastmap_cli.log.schemas import SCHEMA_FOR_TOPIC
 
-    for topic, t_ns, msg in reader.messages([t for t in RAW_TOPICS if t in reader.counts()]):
-        where = f"{topic} message at {t_ns} ns"
-        problem = _first_error(SCHEMA_FOR_TOPIC[topic], msg)
-        if problem is not None:
-            raise UserError(source, f"{where}: {problem}")
+    def extra(topic: str, msg: dict) -> str | None:
         t = msg.get("t")
         if isinstance(t, (int, float)) and t > MAX_T:
-            raise UserError(source, f"{where}: t = {t:g} s is beyond {MAX_T:g} s")
+            return f"t = {t:g} s is beyond {MAX_T:g} s"
         if topic == "/us/ticks" and len(msg["sample_t"]) != len(msg["ticks"]):
-            raise UserError(source, f"{where}: {len(msg['ticks'])} ticks but {len(msg['sample_t'])} sample_t "
-                                    "(one per sonar)")
+            return f"{len(msg['ticks'])} ticks but {len(msg['sample_t'])} sample_t (one per sonar)"
+        return None
+
+    _check_messages(reader, source, RAW_TOPICS, extra)
 
 
 def check_reader(reader, source) -> None:

@@ -15,6 +15,7 @@ import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.log import LogReader
+from fastmap_cli.log.validate import check_messages
 from fastmap_cli.log.foxglove import grid_from_message, pose_from_message, poses_from_message
 
 RAW_TOPICS = ("/ir/adc", "/us/ticks", "/motor/pots", "/truth/pose")
@@ -149,7 +150,7 @@ def _pose_rows(path: Path, topic: str, msgs, decode) -> np.ndarray:
     for t_ns, msg in msgs:
         try:
             x, y, th = decode(msg)
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise UserError(path, f"{topic} message at {t_ns} ns is malformed ({exc})") from None
         rows.append((t_ns / 1e9, x, y, th))
     return np.asarray(rows, dtype=np.float64).reshape(-1, 4)
@@ -208,7 +209,7 @@ def _read_laser(reader: LogReader, raw: RawData) -> None:
         n = ranges.shape[1]
         raw.laser_angles = np.linspace(float(first["start_angle"]), float(first["end_angle"]), n)
         raw.laser_mount = pose_from_message(first) if "pose" in first else (0.0, 0.0, 0.0)
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise UserError(reader.path, f"/laser/scan message is malformed ({exc})") from None
     raw.laser_t = np.asarray([t / 1e9 for t, _ in scans], dtype=np.float64)
     raw.laser_ranges = ranges
@@ -217,7 +218,7 @@ def _read_laser(reader: LogReader, raw: RawData) -> None:
 def _grid(path: Path, topic: str, t_ns: int, msg) -> Grid:
     try:
         occ, origin, res = grid_from_message(msg)
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise UserError(path, f"{topic} message at {t_ns} ns is not a usable foxglove.Grid ({exc})") from None
     if occ.size == 0:
         raise UserError(path, f"{topic} message at {t_ns} ns holds an empty grid")
@@ -256,7 +257,7 @@ def read_result(reader: LogReader, label: str, notes: list[str]) -> ResultData:
     for t_ns, msg in reader.read_topic("/slam/particles"):
         try:
             particles.append(poses_from_message(msg))
-        except (KeyError, TypeError, ValueError) as exc:
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise UserError(path, f"/slam/particles message at {t_ns} ns is malformed ({exc})") from None
         particles_t.append(t_ns / 1e9)
     particles_t = np.asarray(particles_t, dtype=np.float64)
@@ -318,6 +319,7 @@ def load_inputs(paths) -> ViewInputs:
     n_results = sum(is_result(r) for r in readers)
     n_raws = sum(is_raw(r) for r in readers)
     for reader, label in zip(readers, labels):
+        check_messages(reader, reader.path)
         if reader.damaged:
             notes.append(f"{reader.path}: damaged log ({reader.error}); showing what could be read")
         if len(reader) == 0:
