@@ -164,3 +164,8 @@ def test_huge_odometry_in_a_laser_log(tmp_path):
 ])
 def test_bench_refuses_what_does_not_fit(options, source):
     _one_line_error(["bench", *options], source)
+
+
+def test_sweep_refuses_a_negative_seed_too(short_log, tmp_path):
+    _one_line_error(["slam", short_log, "--particles", "2,3", "--seed", "-1", "-o", tmp_path / "sw", "-q"])
+    assert not (tmp_path / "sw").exists()

@@ -25,7 +25,8 @@ from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, run_sweep_
 @click.option("--set", "sets", multiple=True, metavar="GROUP.NAME=V[,V...]",
               help="Override a model parameter (e.g. motion.translation_noise=0.05, map.fade=0.98); "
                    "a comma list makes a sweep. Repeatable. --list-params lists them all.")
-@click.option("--seed", default=0, show_default=True, type=int, help="Random seed (sweep jobs derive theirs from it).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0),
+              help="Random seed, >= 0 (sweep jobs derive theirs from it).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
               help="Output folder: result.mcap, map.png, metrics.json (a sweep: one folder per job + summary.csv).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress output and no summary line.")
