@@ -130,7 +130,7 @@ def short_log(tmp_path_factory):
     (["--resolution", "1e-6"], "--resolution"),
     (["--set", "map.margin=1e5"], "--set"),
     (["--prior", "none", "--set", "map.margin=1e5"], "--set"),
-    (["--seed", "-1"], "--seed"),
+    (["--seed", "-1"], "Invalid value for '--seed'"),
 ])
 def test_slam_refuses_what_does_not_fit(short_log, tmp_path, options, source):
     _one_line_error(["slam", short_log, "-o", tmp_path / "o", "-q", *options], source)
