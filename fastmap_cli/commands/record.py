@@ -191,6 +191,11 @@ def run_record(output: Path, *, sensor_serial=None, motor_serial=None, course=No
     if sim_course is not None:
         from fastmap_cli.devices.sim import SimulatedRobot
 
+        if not quiet:
+            from fastmap_cli.jit_notice import SIM_KERNELS, notice
+
+            notice("record", SIM_KERNELS, "10")
+
         source = SimulatedRobot(sim_course, seed=seed)
         meta = _source_meta("simulator", sim_course.name, int(seed), control)
         attachments["course.yaml"] = sim_course.raw_text
