@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
 
+from fastmap_cli.param_list import list_params_option
 from fastmap_cli.progress import StatusLine
 from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, run_sweep_command, single_params, sweep_options
 
@@ -21,12 +23,14 @@ from fastmap_cli.sweep.cli_glue import is_sweep, parse_sweep_options, run_sweep_
                    "'none' = start from an empty map, or a course file (its 'prior' section is used).")
 @click.option("--set", "sets", multiple=True, metavar="GROUP.NAME=V[,V...]",
               help="Override a model parameter (e.g. motion.translation_noise=0.05, map.fade=0.98); "
-                   "a comma list makes a sweep. Repeatable.")
-@click.option("--seed", default=0, show_default=True, type=int, help="Random seed (sweep jobs derive theirs from it).")
+                   "a comma list makes a sweep. Repeatable. --list-params lists them all.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0),
+              help="Random seed, >= 0 (sweep jobs derive theirs from it).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
               help="Output folder: result.mcap, map.png, metrics.json (a sweep: one folder per job + summary.csv).")
-@click.option("-q", "--quiet", is_flag=True, help="No progress output.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress output and no summary line.")
 @sweep_options
+@list_params_option(lambda: _slam_params_table(), "slam")
 def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs, scheduler) -> None:
     """Run DP-SLAM on raw LOGS (from `fastmap sim` or `fastmap record`) offline.
 
@@ -48,13 +52,27 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
                           progress=not quiet)
         return
 
+    from fastmap_cli.outputs import check_output_dir, writing
     from fastmap_cli.slam.flat_params import params_from_flat
     from fastmap_cli.slam.run import run_slam
 
     params = params_from_flat({**single_params(grid), "seed": seed})
-    metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line(),
-                       warn=lambda line: click.echo(f"\nslam: {line}", err=True))
-    _summary(metrics, output)
+    check_output_dir(output)
+    if not quiet and logs[0].is_file():
+        from fastmap_cli.jit_notice import SLAM_KERNELS, notice
+
+        notice("slam", SLAM_KERNELS, "30")
+    with writing(output):
+        metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line(),
+                           warn=lambda line: click.echo(f"\nslam: {line}", err=True))
+    if not quiet:
+        _summary(metrics, output)
+
+
+def _slam_params_table():
+    from fastmap_cli.slam.params import SlamParams
+
+    return SlamParams(), SlamParams.GROUPS
 
 
 def _progress_line():
@@ -76,7 +94,8 @@ def _summary(metrics: dict, output: Path) -> None:
         dr = metrics.get("dead_reckoning_ate_m", float("nan"))
         parts.append(f"ATE {metrics['ate_m']:.3f} m (dead reckoning {dr:.3f} m)")
     if metrics.get("map_f1") is not None:
-        parts.append(f"map F1 {metrics['map_f1']:.2f}")
+        f1 = metrics["map_f1"]
+        parts.append(f"map F1 {f1:.2f}" if math.isfinite(f1) else "map F1 n/a (no mapped cells near the path)")
     if metrics.get("scan_consistency") is not None:
         parts.append(f"scan consistency {metrics['scan_consistency']:.3f} "
                      f"(odometry {metrics.get('odometry_scan_consistency', float('nan')):.3f})")

@@ -26,7 +26,7 @@ from fastmap_cli.course import load_course, parse_course
 from fastmap_cli.errors import UserError
 from fastmap_cli.kinematics import integrate_pose
 from fastmap_cli.log import LogReader
-from fastmap_cli.slam import laser
+from fastmap_cli.slam import budget, laser, log_checks
 from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam import sensor_models as sm
 from fastmap_cli.slam.dpmap import GridGeometry
@@ -92,6 +92,7 @@ class Job:
 def load_job(log_path, params: SlamParams) -> Job:
     """Read a log and prepare its iterations, grid, prior and motion model (UserError if unusable)."""
     reader = LogReader(log_path)
+    log_checks.check_reader(reader, log_path)
     if laser.is_laser_description(reader.metadata.get("robot")):
         return _laser_job(laser.read_laser_log(log_path, reader), params)
     return _omni_job(read_log(log_path, reader), params)
@@ -117,7 +118,8 @@ def _omni_job(data: LogData, params: SlamParams) -> Job:
     if not iterations:
         raise UserError(data.path, "log has no motion ticks to iterate over")
     dr = dead_reckoning(start, iterations)
-    geo = make_geometry(frame_course, start, np.vstack([start[None, :2], dr[:, :2]]), params)
+    geo = budget.checked_geometry(make_geometry, frame_course, start, np.vstack([start[None, :2], dr[:, :2]]), params,
+                                  data.path)
     prior = prior_arrays(prior_course, geo, params.map) if prior_course is not None else None
     model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
                             params.model.robust_update, params.sonar.share_stops)
@@ -145,7 +147,8 @@ def _laser_job(log, params: SlamParams) -> Job:
     model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
                             params.model.robust_update)
     return Job(kind="laser", data=log, iterations=iterations, times=np.asarray(log.t, np.float64),
-               start=odom[0].copy(), reference=odom, geometry=laser_geometry(odom[:, :2], reach, params.resolution),
+               start=odom[0].copy(), reference=odom,
+               geometry=budget.checked_laser_geometry(laser_geometry, odom[:, :2], reach, params, log.path),
                model=model, prior=None, motion=OdometryMotion(params.odometry),
                filter_params=dataclasses.replace(params.filter, likelihood_power=params.laser.likelihood_power),
                meta=_meta(log.description, log.metadata, params))
