@@ -2,7 +2,10 @@
 
 State arrays (all float64 unless noted), owned by :class:`fastmap_cli.devices.sim.robot.SimulatedRobot`:
 
-- ``clock`` (2,): ``[t, collisions]``; ``pose`` (3,) true pose; ``vel`` (3,) executed velocity;
+- ``clock`` (4,): ``[t, collisions, pinned_s, first_collision_t]``: the time, the motion
+  substeps refused by a collision, the simulated seconds they cover (the robot pinned against
+  an object) and the time of the first one (-1: none); ``pose`` (3,) true pose; ``vel`` (3,)
+  executed velocity;
 - ``hist``: pose history (see poses.py);
 - ``board`` (3,): ``[next_fire_t, next_sonar, last_fire_t]`` (last_fire_t < 0: none yet);
 - ``cur`` (n, 2) / ``pend`` (n, 3): per sonar the latest visible reading ``[ticks, fire_t]`` and
@@ -67,7 +70,10 @@ def advance(t_end, clock, pose, vel, hist, board, cur, pend, us_mounts, segs, gr
         if dt > 0.0:
             moving = vel[0] != 0.0 or vel[1] != 0.0 or vel[2] != 0.0
             if moving and step(pose, vel, dt, segs, mo_p):
+                if clock[1] == 0.0:
+                    clock[3] = t
                 clock[1] += 1.0
+                clock[2] += dt
             t = t_next
             push(hist, t, pose[0], pose[1], pose[2])
         _deliver(cur, pend, t)

@@ -56,7 +56,7 @@ class SimulatedRobot:
         # Each IR sensor refreshes on its own 25 Hz phase.
         self._ir_phase = np.array([uniform(self._rng_ir) * self.params.ir.refresh_period
                                    for _ in range(len(self._ir_mounts))], dtype=np.float64)
-        self._clock = np.zeros(2)
+        self._clock = np.array([0.0, 0.0, 0.0, -1.0])
         self._pose = np.array(course.start, dtype=np.float64)
         self._vel = np.zeros(3)
         self._hist = new_history(256)
@@ -125,6 +125,16 @@ class SimulatedRobot:
     def collisions(self) -> int:
         """Number of motion substeps refused because the robot would have hit an object."""
         return int(self._clock[1])
+
+    @property
+    def pinned_seconds(self) -> float:
+        """Simulated seconds of the refused substeps: how long the robot was pinned against objects."""
+        return float(self._clock[2])
+
+    @property
+    def first_collision_t(self) -> float | None:
+        """Simulated time (s) of the first refused substep, None if there was none."""
+        return float(self._clock[3]) if self._clock[1] > 0 else None
 
     @property
     def pots(self) -> tuple[int, int, int]:
