@@ -26,16 +26,23 @@ Parameter groups for --set: ir, sonar, motion (see fastmap_cli/devices/sim/param
               help="Override a simulator parameter, e.g. sonar.outlier_rate=0.05 (repeatable).")
 @click.option("--duration", type=float, default=None, metavar="S",
               help="Stop after S simulated seconds (default: when the last waypoint is reached).")
+@click.option("--steer", type=click.Choice(["estimate", "truth"]), default="estimate", show_default=True,
+              help="Follow the waypoints by dead reckoning (the robot's own estimate) or by the true pose "
+                   "(an operator watching it: the true path stays on the course; the commands still drift "
+                   "from the truth).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress output.")
-def command(course, output, seed, noise_free, ideal, overrides, duration, quiet):
+def command(course, output, seed, noise_free, ideal, overrides, duration, steer, quiet):
     """Drive the simulated thesis robot along COURSE's waypoints and record a raw log.
 
     COURSE is a course file or the name of a bundled one (assault, alternative,
     assault_misplaced_bin, corridor). The log holds /ir/adc, /us/ticks, /motor/pots and
     /truth/pose, the robot description, the source (course, seed, parameters) and the course
-    file as attachment. The same seed gives a byte-identical file.
+    file as attachment, and at the end a `sim` record: collision steps, seconds pinned
+    against objects, distance of the end to the last waypoint (a `sim: warning: ...` line on
+    stderr when the robot was pinned or ended more than 0.5 m from its last waypoint). The
+    same seed gives a byte-identical file.
     """
     from fastmap_cli.devices.sim.run import run_sim
 
     run_sim(course, output, seed=seed, noise_free=noise_free, ideal=ideal, overrides=list(overrides),
-            duration=duration, progress=None if quiet else "stderr")
+            duration=duration, progress=None if quiet else "stderr", steer=steer)

@@ -25,6 +25,12 @@ from fastmap_cli.log import LogWriter
 from fastmap_cli.progress import StatusLine
 
 FLUSH_EVERY_SIM_S = 60.0
+# `fastmap sim` warns when the robot was pinned against an object for longer than this (s of
+# refused motion substeps) or ended farther than this (m) from its last waypoint.
+PINNED_WARN_S = 0.0
+FAR_WARN_M = 0.5
+SIM_FACTS_RECORD = "sim"          # metadata record name; schema schemas/fastmap.SimFacts.json
+SIM_FACTS_SCHEMA = "fastmap.SimFacts"
 
 
 def sim_params(noise_free: bool = False, ideal: bool = False, overrides=()) -> SimParams:
@@ -36,9 +42,100 @@ def sim_params(noise_free: bool = False, ideal: bool = False, overrides=()) -> S
     return p.with_overrides(list(overrides))
 
 
-def source_metadata(course, params: SimParams, seed: int, mode: str) -> dict:
-    return {"kind": "simulator", "course": course.name, "seed": int(seed), "version": __version__,
+def source_metadata(course, params: SimParams, seed: int, mode: str, steer: str = "estimate") -> dict:
+    meta = {"kind": "simulator", "course": course.name, "seed": int(seed), "version": __version__,
             "mode": mode, "params": params.to_dict()}
+    if steer != "estimate":
+        meta["steer"] = steer  # absent: dead reckoning (logs from before --steer are unchanged)
+    return meta
+
+
+def sim_facts(robot: SimulatedRobot, course, controller) -> dict:
+    """What went wrong (or not) in a run: the ``sim`` metadata record of the log.
+
+    ``collision_steps``: motion substeps refused because the robot would have hit an object;
+    ``pinned_seconds``: the simulated time they cover; ``first_collision_t``: when the first
+    happened (None: never); ``final_pose``: the true pose at the end;
+    ``final_waypoint_distance_m``: its distance to the last waypoint;
+    ``waypoints_reached`` of ``waypoints`` (by the controller's dead-reckoning estimate).
+    """
+    x, y, th = robot.truth()
+    goal = course.waypoints[-1]
+    first = robot.first_collision_t
+    return {
+        "collision_steps": robot.collisions,
+        "pinned_seconds": round(robot.pinned_seconds, 6),
+        "first_collision_t": None if first is None else round(first, 6),
+        "final_pose": [round(x, 6), round(y, 6), round(th, 6)],
+        "final_waypoint_distance_m": round(math.hypot(x - goal[0], y - goal[1]), 6),
+        "waypoints_reached": int(controller.index),
+        "waypoints": len(course.waypoints),
+    }
+
+
+def sim_warnings(facts: dict, *, cut_by_duration: bool = False, steer: str = "estimate") -> list[str]:
+    """The ``sim: warning: ...`` lines for ``facts`` (empty when the run went as planned).
+
+    The far-from-waypoint warning is left out when the user cut the run with --duration.
+    """
+    out = []
+    if facts["collision_steps"] > 0 and facts["pinned_seconds"] > PINNED_WARN_S:
+        why = ("the course's waypoints pass too close to an object" if steer == "truth" else
+               "it steers on dead reckoning: its drift (or waypoints too close to an object) drove it into one; "
+               "--steer truth follows the waypoints")
+        out.append(f"sim: warning: the robot was pinned against an object for {facts['pinned_seconds']:.2f} s "
+                   f"({facts['collision_steps']} collision steps, the first at "
+                   f"t = {facts['first_collision_t']:.1f} s); " + why)
+    d = facts["final_waypoint_distance_m"]
+    if d > FAR_WARN_M and not cut_by_duration:
+        out.append(f"sim: warning: the robot ended {d:.2f} m from its last waypoint "
+                   f"(more than {FAR_WARN_M:g} m; {facts['waypoints_reached']} of {facts['waypoints']} "
+                   "waypoints reached by dead reckoning)")
+    return out
+
+
+STEER_MODES = ("estimate", "truth")
+
+
+class SteerOnTruth:
+    """A controller wrapper that steers on the simulated robot's true pose instead of dead reckoning.
+
+    The robot has no encoders, so by default (``--steer estimate``) it follows its waypoints
+    by dead reckoning and, with 5 % motion noise, ends metres off a long course (and into
+    its walls). With ``--steer truth`` the commands are computed from the true pose, as an
+    operator watching the robot would; the log is unchanged in kind (the commands are still
+    what the robot was told, so dead reckoning from them drifts from the truth as before),
+    but the true path follows the waypoints.
+    """
+
+    def __init__(self, controller, robot: SimulatedRobot):
+        self._controller = controller
+        self._robot = robot
+        self.start_pose = controller.start_pose
+
+    def __getattr__(self, name):
+        return getattr(self._controller, name)
+
+    def command(self, t: float, pose_estimate):
+        return self._controller.command(t, self._robot.truth())
+
+
+class _FactsOnClose:
+    """A LogWriter whose close() first adds the run's ``sim`` metadata record."""
+
+    def __init__(self, writer: LogWriter, facts):
+        self._writer = writer
+        self._facts = facts
+        self.facts: dict | None = None
+
+    def __getattr__(self, name):
+        return getattr(self._writer, name)
+
+    def close(self) -> None:
+        if self.facts is None:
+            self.facts = self._facts()
+            self._writer.add_metadata(SIM_FACTS_RECORD, self.facts)
+        self._writer.close()
 
 
 def warm_up(course, params: SimParams) -> None:
@@ -51,10 +148,18 @@ def warm_up(course, params: SimParams) -> None:
 
 
 def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ideal: bool = False,
-            overrides=(), duration: float | None = None, progress: str | None = "stderr") -> dict:
-    """Simulate ``course_path`` and write the raw log ``output``; returns a summary dict."""
+            overrides=(), duration: float | None = None, progress: str | None = "stderr",
+            steer: str = "estimate") -> dict:
+    """Simulate ``course_path`` and write the raw log ``output``; returns a summary dict.
+
+    ``steer``: ``"estimate"`` (the robot follows its waypoints by dead reckoning) or
+    ``"truth"`` (by its true pose, see :class:`SteerOnTruth`). The summary has the run's
+    ``sim_facts`` (also the log's ``sim`` metadata record) and its ``warnings`` lines.
+    """
     course = load_course(course_path)
     params = sim_params(noise_free, ideal, overrides)
+    if steer not in STEER_MODES:
+        raise UserError("--steer", f"must be one of {', '.join(STEER_MODES)} (got {steer!r})")
     if duration is not None and not duration > 0:
         raise UserError("--duration", f"must be > 0 (got {duration})")
     out = Path(output)
@@ -68,14 +173,18 @@ def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ide
     warm_up(course, params)
     robot = SimulatedRobot(course, params, seed=seed)
     controller = course_controller(course)
+    if steer == "truth":
+        controller = SteerOnTruth(controller, robot)
     tmp = atomic.partial_path(out)
     show = _Progress(limit) if progress == "stderr" else None
     try:
-        writer = LogWriter(tmp, metadata={"robot": course.robot, "source": source_metadata(course, params, seed, mode)},
-                           attachments={"course.yaml": course.raw_text}, flush_interval_s=math.inf,
-                           attachment_time_ns=0)
+        meta = {"robot": course.robot, "source": source_metadata(course, params, seed, mode, steer)}
+        raw_writer = LogWriter(tmp, metadata=meta,
+                               attachments={"course.yaml": course.raw_text}, flush_interval_s=math.inf,
+                               attachment_time_ns=0)
     except OSError as exc:
         raise UserError(out, f"cannot write: {exc.strerror or exc}") from None
+    writer = _FactsOnClose(raw_writer, lambda: sim_facts(robot, course, controller))
     wall0 = time.perf_counter()
     try:
         result = record(robot, writer, controller, duration=limit, progress=show, flush_every=FLUSH_EVERY_SIM_S)
@@ -87,8 +196,8 @@ def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ide
         raise
     wall = time.perf_counter() - wall0
     os.replace(tmp, out)
+    facts = writer.facts
     x, y, th = robot.truth()
-    goal = course.waypoints[-1]
     summary = {
         "output": str(out),
         "simulated_s": result.duration,
@@ -99,7 +208,9 @@ def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ide
         "finished": result.finished,
         "collisions": robot.collisions,
         "final_pose": (x, y, th),
-        "goal_error": math.hypot(x - goal[0], y - goal[1]),
+        "goal_error": facts["final_waypoint_distance_m"],
+        "sim_facts": facts,
+        "warnings": sim_warnings(facts, cut_by_duration=duration is not None and not result.finished, steer=steer),
     }
     if show:
         show.clear()
@@ -108,6 +219,8 @@ def run_sim(course_path, output, *, seed: int = 0, noise_free: bool = False, ide
             f"fastmap sim: wrote {out}: {summary['simulated_s']:.1f} s simulated in {wall:.3f} s wall "
             f"({summary['ratio']:.0f}x real time), {result.measure_ticks} measurement ticks, {end} "
             f"(true pose {summary['goal_error']:.2f} m from it), {robot.collisions} collision steps")
+    for line in summary["warnings"]:
+        click_echo(line)
     return summary
 
 
