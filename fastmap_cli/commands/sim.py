@@ -35,7 +35,7 @@ def command(course, output, seed, noise_free, ideal, overrides, duration, steer,
     """Drive the simulated thesis robot along COURSE's waypoints and record a raw log.
 
     COURSE is a course file or the name of a bundled one (assault, alternative,
-    assault_misplaced_bin, corridor). The log holds /ir/adc, /us/ticks, /motor/pots and
+    assault_misplaced_bin, corridor, long_loop, rooms, cluttered). The log holds /ir/adc, /us/ticks, /motor/pots and
     /truth/pose, the robot description, the source (course, seed, parameters) and the course
     file as attachment, and at the end a `sim` record: collision steps, seconds pinned
     against objects, distance of the end to the last waypoint (a `sim: warning: ...` line on
