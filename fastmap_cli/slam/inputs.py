@@ -150,7 +150,9 @@ def _laser_job(log, params: SlamParams) -> Job:
                start=odom[0].copy(), reference=odom,
                geometry=budget.checked_laser_geometry(laser_geometry, odom[:, :2], reach, params, log.path),
                model=model, prior=None, motion=OdometryMotion(params.odometry),
-               filter_params=dataclasses.replace(params.filter, likelihood_power=params.laser.likelihood_power),
+               filter_params=dataclasses.replace(params.filter, likelihood_power=params.laser.likelihood_power,
+                                                 candidates=params.laser.candidates, resample=params.laser.resample,
+                                                 cull=params.laser.cull),
                meta=_meta(log.description, log.metadata, params))
 
 

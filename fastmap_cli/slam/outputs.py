@@ -23,6 +23,7 @@ from fastmap_cli.slam import occupancy as oc
 from fastmap_cli.slam.dpmap import GridGeometry
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.prior import course_masks
+from fastmap_cli.slam.sim_facts import sim_facts
 
 
 class ResultWriter:
@@ -135,6 +136,7 @@ def metrics(job, params: SlamParams, log_path, rows: list[dict], seconds: list[f
                                         "mean_distinct_parents_when_resampled")})
     out.update(evaluate_result(job.data, job.truth_course, job.prior_course, job.geometry, best_occ, lineage, online,
                                job.reference, job.times, params))
+    out.update(sim_facts(job.data.metadata))
     return out
 
 

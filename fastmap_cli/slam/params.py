@@ -164,6 +164,9 @@ class LaserParams:
     free_weight: float = 1.0
     stop_weight: float = 1.0
     likelihood_power: float = 0.3
+    candidates: int = 1               # replace filter.candidates / resample / cull for laser logs
+    resample: str = "ess"
+    cull: float = 0.0
 
 
 @dataclass
@@ -262,10 +265,12 @@ class SlamParams:
                     raise UserError("--set", f"{key}: must be finite (got {v})")
                 if v < 0 and not SIGNED.match(key):
                     raise UserError("--set", f"{key}: must be >= 0 (got {v})")
-        if not isinstance(self.filter.candidates, int) or not 1 <= self.filter.candidates <= 1000:
-            raise UserError("--set", f"filter.candidates: must be an integer in 1..1000 (got {self.filter.candidates})")
-        if self.filter.resample not in ("ess", "distinct"):
-            raise UserError("--set", f"filter.resample: must be 'ess' or 'distinct' (got {self.filter.resample!r})")
+        for g in ("filter", "laser"):
+            k, how = getattr(self, g).candidates, getattr(self, g).resample
+            if not isinstance(k, int) or not 1 <= k <= 1000:
+                raise UserError("--set", f"{g}.candidates: must be an integer in 1..1000 (got {k})")
+            if how not in ("ess", "distinct"):
+                raise UserError("--set", f"{g}.resample: must be 'ess' or 'distinct' (got {how!r})")
         if self.odometry.model not in ("rtr", "cdt"):
             raise UserError("--set", f"odometry.model: must be 'rtr' or 'cdt' (got {self.odometry.model!r})")
         if self.model.readings not in ("latest", "all"):
