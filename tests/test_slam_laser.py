@@ -28,7 +28,7 @@ from fastmap_cli.slam.run import run_slam
 from tests.cli_runner import run_cli as run
 
 EXCERPT = Path(__file__).parent / "data" / "loop5_excerpt.log"
-ZERO_NOISE = OdometryParams(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+ZERO_NOISE = OdometryParams(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, model="rtr")
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,9 @@ import numpy as np
 from fastmap_cli.slam.params import SlamParams
 
 LONG_LOOP = "long_loop"
+# courses made for this benchmark, driven by a robot that steers on its true pose (an operator
+# watching): on dead reckoning it would leave the course; its commands still drift (fastmap sim --steer)
+STEER_ON_TRUTH = ("long_loop", "rooms", "cluttered")
 LOOP5_PARTICLES = 50
 
 
@@ -78,7 +81,7 @@ def _sim_log(workdir: Path, course: str, seed: int, noise: float) -> Path:
 
     path = workdir / f"{course}-n{int(round(noise * 100))}-s{seed}.mcap"
     if not path.exists():
-        run_sim(course, path, seed=seed, progress=None,
+        run_sim(course, path, seed=seed, progress=None, steer="truth" if course in STEER_ON_TRUTH else "estimate",
                 overrides=(f"motion.translation_noise={noise}", f"motion.rotation_noise={noise}"))
     return path
 

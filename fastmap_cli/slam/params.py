@@ -164,8 +164,8 @@ class LaserParams:
     free_weight: float = 1.0
     stop_weight: float = 1.0
     likelihood_power: float = 0.3
-    candidates: int = 1               # replace filter.candidates / resample / cull for laser logs
-    resample: str = "ess"
+    candidates: int = 10              # replace filter.candidates / resample / cull for laser logs:
+    resample: str = "distinct"        # DP-SLAM's 10 candidates per particle, N distinct survivors
     cull: float = 0.0
 
 
@@ -184,7 +184,7 @@ class OdometryParams:
     trans_per_rot: float = 0.01       # m per rad
     min_translation_sigma: float = 0.005
     min_rotation_sigma: float = 0.01
-    model: str = "rtr"                # rtr: rot-trans-rot above; cdt: DP-SLAM's C/D/T model below
+    model: str = "cdt"                # rtr: rot-trans-rot above; cdt: DP-SLAM's C/D/T model below
     # C/D/T (``odometry.sample_cdt``): the original DP-SLAM's constants for its ATRV Jr, the robot
     # of loop5 (low.c, converted from its 35 cells/m to metres): D along, C across the heading, T turn
     cdt_d_per_d: float = 0.9577
