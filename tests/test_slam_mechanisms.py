@@ -1,0 +1,141 @@
+"""The accuracy mechanisms (issue 13): off, today's results bit for bit; on, what they promise.
+
+The pinned digests were computed with the code before these mechanisms existed (commit
+848dfa0) on the same inputs: the flat filter must keep giving exactly those results.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from fastmap_cli.devices.sim.run import run_sim
+from fastmap_cli.importers.dpslam import import_dpslam
+from fastmap_cli.slam.divergence import ESS_RUN, DivergenceGuard
+from fastmap_cli.slam.dpmap import GridGeometry
+from fastmap_cli.slam.filters.particle import StepStats
+from fastmap_cli.slam.filters.resampling import draw_distinct, log_normalise
+from fastmap_cli.slam.params import SlamParams
+from fastmap_cli.slam.run import run_slam
+
+EXCERPT = Path(__file__).parent / "data" / "loop5_excerpt.log"
+FLAT_LASER = ("laser.candidates=1", "laser.resample=ess", "odometry.model=rtr")
+
+
+def digest(result: Path) -> str:
+    h = hashlib.sha256()
+    with open(result, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=["/slam/pose", "/slam/map", "/slam/particles"]):
+            h.update(channel.topic.encode())
+            h.update(message.data)
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mechanisms")
+    corridor = d / "corridor2.mcap"
+    run_sim("corridor", corridor, seed=2, progress=None)
+    excerpt = d / "excerpt.mcap"
+    import_dpslam(EXCERPT, excerpt)
+    assault = {}
+    for s in (1, 2, 3, 4):
+        assault[s] = d / f"assault{s}.mcap"
+        run_sim("assault", assault[s], seed=s, progress=None)
+    return {"corridor": corridor, "excerpt": excerpt, "assault": assault}
+
+
+def test_flat_filter_gives_the_results_of_before(logs, tmp_path):
+    p = SlamParams(particles=30, seed=5)
+    run_slam(logs["corridor"], p, tmp_path / "a")
+    assert digest(tmp_path / "a" / "result.mcap") == "dd8ef94790ba412cbbd7acd48d96db163ca3269ce5c824b00869b9cb4cec3c55"
+    p = SlamParams(particles=20, seed=3, resolution=0.1).with_overrides(FLAT_LASER)
+    run_slam(logs["excerpt"], p, tmp_path / "b")
+    assert digest(tmp_path / "b" / "result.mcap") == "692972a789bfccf7538fe0359cd1c7789f7a4c2ac0efe0bcd2c6d87349cdae17"
+
+
+def test_mechanisms_at_their_neutral_values_change_nothing(logs, tmp_path):
+    """Stall 0, drift 0 and a cull that keeps every candidate give the same run as without."""
+    base = SlamParams(particles=10, seed=1).with_overrides(["filter.candidates=4", "filter.resample=distinct"])
+    run_slam(logs["corridor"], base, tmp_path / "a")
+    same = base.with_overrides(["motion.stall_probability=0", "filter.cull=1e9"])
+    run_slam(logs["corridor"], same, tmp_path / "b")
+    assert digest(tmp_path / "a" / "result.mcap") == digest(tmp_path / "b" / "result.mcap")
+    laser = SlamParams(particles=5, seed=1, resolution=0.1)
+    run_slam(logs["excerpt"], laser, tmp_path / "c")
+    run_slam(logs["excerpt"], laser.with_overrides(["odometry.drift_turn_sigma=0", "laser.cull=1e9"]), tmp_path / "d")
+    assert digest(tmp_path / "c" / "result.mcap") == digest(tmp_path / "d" / "result.mcap")
+
+
+def test_more_candidates_give_a_lower_ate(logs, tmp_path):
+    """Assault course with its prior, 20 particles, 4 seeds: 10 candidates per particle and
+    distinct survivors beat one candidate (median ATE), and on at least 3 of the 4 seeds."""
+    ate = {1: [], 10: []}
+    for s, log in logs["assault"].items():
+        for k in ate:
+            sets = [f"filter.candidates={k}"] + (["filter.resample=distinct"] if k > 1 else [])
+            m = run_slam(log, SlamParams(particles=20, seed=s).with_overrides(sets), tmp_path / f"k{k}-s{s}")
+            ate[k].append(m["ate_m"])
+    assert np.median(ate[10]) < np.median(ate[1]), ate
+    assert sum(a < b for a, b in zip(ate[10], ate[1])) >= 3, ate
+
+
+def test_draw_distinct_makes_n_distinct_particles_and_all_proposals():
+    rng = np.random.default_rng(0)
+    logw = log_normalise(np.log(rng.random(200)))
+    idx, children = draw_distinct(logw, 20, 200, rng)
+    assert len(idx) == 20 == len(np.unique(idx)) and np.all(np.diff(idx) > 0)
+    assert children.sum() == 200
+    # one pose holds all the weight: it is drawn every time, the others fill up without proposals
+    peaked = log_normalise(np.where(np.arange(50) == 7, 0.0, -np.inf))
+    idx, children = draw_distinct(peaked, 5, 50, rng)
+    assert 7 in idx and len(idx) == 5 and children[list(idx).index(7)] == 50 and children.sum() == 50
+
+
+def _stats(x=1.0, y=1.0, ess=10.0, underflow=False):
+    return StepStats(ess=ess, distinct_parents=5, resampled=True, best=0, best_pose=np.array([x, y, 0.0]),
+                     best_log_weight=0.0, seconds=0.0, underflow=underflow)
+
+
+def test_divergence_guard_fires_once_and_says_why():
+    geo = GridGeometry(0.0, 0.0, 0.1, 50, 50)    # 5 x 5 m
+    g = DivergenceGuard(geo, 100)
+    assert not any(g.update(k, _stats()) for k in range(200))
+    assert g.report() == {"diverged": False, "diverged_iteration": None, "diverged_reason": None}
+    assert g.update(200, _stats(x=7.0)) and not g.update(201, _stats(x=8.0))
+    assert g.report() == {"diverged": True, "diverged_iteration": 200, "diverged_reason": "left_grid"}
+    assert "left the grid" in g.message()
+    g = DivergenceGuard(geo, 100)
+    assert g.update(3, _stats(underflow=True)) and g.report()["diverged_reason"] == "weights_underflow"
+    g = DivergenceGuard(geo, 100)
+    fired = [k for k in range(ESS_RUN + 5) if g.update(k, _stats(ess=1.0))]
+    assert fired == [ESS_RUN - 1] and g.report()["diverged_reason"] == "ess_collapsed"
+
+
+def test_guard_fires_on_a_kidnapped_robot_and_not_on_a_bundled_course(logs, tmp_path):
+    """The robot drives 4.4 m north, but a prior map whose world ends 1.5 m north of the start
+    says it is somewhere else: the estimate leaves the grid (world + 0.5 m margin), as a
+    kidnapped robot's would. The same run against the true course stays quiet."""
+    m = run_slam(logs["assault"][1], SlamParams(particles=20, seed=1), tmp_path / "ok")
+    assert m["diverged"] is False
+    wrong = tmp_path / "wrong_world.yaml"
+    wrong.write_text("""name: wrong_world
+description: The assault course's start, in a world that ends 1.5 m north of it.
+world: {xmin: 0.0, ymin: 0.0, xmax: 6.0, ymax: 1.8}
+objects:
+  - {id: wall_south, shape: polyline, material: wood, points: [[0.1, 0.05], [5.9, 0.05]]}
+robot:
+  start: {x: 2.575, y: 0.30, theta: 1.5707963}
+  speed: 0.2
+  waypoints:
+    - [2.575, 1.40]
+""")
+    warned = []
+    p = SlamParams(particles=20, seed=1, prior=str(wrong)).with_overrides(["map.margin=0.5"])
+    m = run_slam(logs["assault"][1], p, tmp_path / "kidnapped", warn=warned.append)
+    assert m["diverged"] is True and m["diverged_reason"] == "left_grid", m
+    assert len(warned) == 1 and "diverged at iteration" in warned[0]
