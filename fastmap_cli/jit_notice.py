@@ -37,5 +37,5 @@ def notice(command: str, kernels, seconds: str) -> None:
 
 
 # Entry points the runs call from Python (their helpers compile into them).
-SLAM_KERNELS = ("fastmap_cli.slam.dp_kernels:evaluate", "fastmap_cli.slam.dp_kernels:insert")
+SLAM_KERNELS = ("fastmap_cli.slam.sharedmap.dp_kernels:evaluate", "fastmap_cli.slam.sharedmap.dp_kernels:insert")
 SIM_KERNELS = ("fastmap_cli.devices.sim.physics:advance",)

@@ -50,11 +50,11 @@ def test_help_examples_use_no_repository_surroundings():
 
 
 def test_jit_notice_names_cold_kernels(tmp_path, monkeypatch, capsys):
-    assert jit_notice.kernels_cold(["fastmap_cli.slam.dp_kernels:evaluate"]) in (True, False)
-    from fastmap_cli.slam import dp_kernels
+    assert jit_notice.kernels_cold(["fastmap_cli.slam.sharedmap.dp_kernels:evaluate"]) in (True, False)
+    from fastmap_cli.slam.sharedmap import dp_kernels
 
     monkeypatch.setattr(dp_kernels.evaluate._cache._cache_file, "_index_path", str(tmp_path / "none.nbi"))
-    jit_notice.notice("slam", ["fastmap_cli.slam.dp_kernels:evaluate"], "30")
+    jit_notice.notice("slam", ["fastmap_cli.slam.sharedmap.dp_kernels:evaluate"], "30")
     assert "slam: compiling kernels, once, ~30 s" in capsys.readouterr().err
     assert jit_notice.kernels_cold(["fastmap_cli.nothere:f"]) is False
 

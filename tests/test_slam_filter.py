@@ -8,13 +8,13 @@ import pytest
 from fastmap_cli.course import load_course
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.slam import inputs as I
-from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam import run as R
-from fastmap_cli.slam.dpmap import SharedMap
 from fastmap_cli.slam.filters.resampling import effective_sample_size, log_normalise, low_variance_resample
 from fastmap_cli.slam.metrics import interpolate_poses
+from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
-from fastmap_cli.slam.prior import prior_arrays
+from fastmap_cli.slam.sharedmap.dpmap import SharedMap
+from fastmap_cli.slam.sharedmap.prior import prior_arrays
 
 
 @pytest.fixture(scope="module")

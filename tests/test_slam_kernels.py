@@ -11,11 +11,11 @@ from hypothesis import strategies as st
 
 from fastmap_cli.kinematics import integrate_pose
 from fastmap_cli.robot_description import thesis_robot
-from fastmap_cli.slam import motion
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam import sensor_models as sm
+from fastmap_cli.slam.models import motion
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models import sensor_models as sm
+from fastmap_cli.slam.models.raytrace import trace
 from fastmap_cli.slam.params import IrParams, MotionParams, SonarParams
-from fastmap_cli.slam.raytrace import trace
 
 
 def brute_force_cells(x0, y0, ang, length, origin, res, shape, step=1e-4):

@@ -17,14 +17,14 @@ from fastmap_cli.errors import UserError
 from fastmap_cli.importers.dpslam import import_dpslam
 from fastmap_cli.kinematics import wrap_angle
 from fastmap_cli.slam import consistency as cs
-from fastmap_cli.slam import laser
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam import odometry as od
-from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
 from fastmap_cli.slam.filters.particle import ParticleFilter
 from fastmap_cli.slam.inputs import Iteration
+from fastmap_cli.slam.models import laser
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models import odometry as od
 from fastmap_cli.slam.params import FilterParams, LaserParams, OdometryParams, SlamParams
 from fastmap_cli.slam.run import run_slam
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 from tests.cli_runner import run_cli as run
 
 EXCERPT = Path(__file__).parent / "data" / "loop5_excerpt.log"

@@ -6,12 +6,12 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fastmap_cli.slam import ancestry as at
-from fastmap_cli.slam import dp_kernels as dk
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam import walk
-from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
-from fastmap_cli.slam.reference import NaiveMap
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.sharedmap import ancestry as at
+from fastmap_cli.slam.sharedmap import dp_kernels as dk
+from fastmap_cli.slam.sharedmap import walk
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
+from fastmap_cli.slam.sharedmap.reference import NaiveMap
 
 
 def random_beams(rng, n_beams, n_slots):

@@ -15,12 +15,12 @@ from mcap.reader import make_reader
 
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.importers.dpslam import import_dpslam
-from fastmap_cli.slam.divergence import ESS_RUN, DivergenceGuard
-from fastmap_cli.slam.dpmap import GridGeometry
+from fastmap_cli.slam.filters.divergence import ESS_RUN, DivergenceGuard
 from fastmap_cli.slam.filters.particle import StepStats
 from fastmap_cli.slam.filters.resampling import draw_distinct, log_normalise
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.run import run_slam
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
 EXCERPT = Path(__file__).parent / "data" / "loop5_excerpt.log"
 FLAT_LASER = ("laser.candidates=1", "laser.resample=ess", "odometry.model=rtr")

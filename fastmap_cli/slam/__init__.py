@@ -1,31 +1,27 @@
 """DP-SLAM for infrared lines and sonar fans with a global prior map (thesis chapter 4).
 
-Modules, bottom up:
+Sub-packages, bottom up:
 
-- ``params``: the parameters of one job (a dataclass tree, ``--set group.name=value``).
-- ``flat_params``: a job's parameters from the flat form of the command line and the sweep.
-- ``sensor_models``: raw values (IR ADC, sonar ticks) to metres, per-beam noise, beam tables.
-- ``motion``: omni-wheel motion sampled from pot codes with proportional noise.
-- ``raytrace``: grid traversal (Amanatides-Woo) with the distance travelled in each cell.
-- ``observation``: opacity, stop probabilities and the measurement likelihood of a line.
-- ``ancestry``: the ancestry tree (prune, merge, Euler-tour intervals, invariants).
-- ``grid``: the ONE shared grid: per node hash tables of cell entries in pooled arrays.
-- ``scoring``: one particle's readings scored against a dense map (shared by both maps).
-- ``walk``: the depth-first walk that lays each node's entries over the root's dense arrays.
-- ``dp_kernels``: the numba kernels that score particles against, and write into, the grid.
-- ``dpmap``: the Python object tying tree and grid together (evaluate / commit / maps).
-- ``reference``: a naive grid-per-particle implementation of the same maths (tests, benchmark).
-- ``prior``: the global map laid in under the root node.
-- ``filters``: the particle filter (``particle``: propose, weigh, resample, write) and its
-  resampling schemes (``resampling``: log weights, ESS, systematic and distinct resampling).
-- ``divergence``: the guard that tells when a run's estimate left the grid or collapsed.
-- ``occupancy``: a particle's map as an occupancy array (d, h counts to 0..1, NaN unknown).
-- ``metrics``: trajectory and map errors against the truth.
-- ``inputs``: a log turned into iterations (each with its own motion), grid, prior, motion model.
-- ``outputs``: result.mcap, the final maps, metrics.json, map.png.
-- ``run``: one job: inputs -> map and filter -> the loop -> outputs (``run_slam``).
-- ``consistency``: scan consistency and loop closure of a trajectory (laser logs).
-- ``benchmark``: seconds per iteration, shared grid vs the reference (``fastmap bench``).
+- ``models``: the sensor and motion models: ``raytrace`` (grid traversal with the distance in
+  each cell), ``observation`` (opacity, stop probabilities, the likelihood of a line),
+  ``scoring`` (one particle's readings against a dense map), ``sensor_models`` (IR ADC and
+  sonar ticks to metres, beam tables), ``laser`` (laser scans), ``motion`` (omni-wheel motion
+  from pot codes), ``odometry`` (rot-trans-rot and DP-SLAM's C/D/T model with drift terms).
+- ``sharedmap``: the ONE grid all particles share: ``ancestry`` (the tree), ``grid`` (per node
+  hash tables of cell entries), ``walk`` (laying node entries over the root's dense arrays),
+  ``dp_kernels`` (score and write through the tree), ``dpmap`` (the Python object), ``prior``
+  (the global map under the root), ``occupancy`` (a map as 0..1 / NaN), ``reference`` (a naive
+  grid per particle, same maths, for tests and the benchmark).
+- ``filters``: ``particle`` (propose, weigh, resample, write; candidate over-sampling and
+  culling), ``resampling`` (log weights, ESS, systematic and distinct resampling),
+  ``divergence`` (the guard that tells when an estimate left the grid or collapsed).
+
+The job, on top: ``params`` / ``flat_params`` (parameters), ``inputs`` (a log turned into
+iterations, grid, prior and motion model; ``budget`` and ``log_checks`` refuse what cannot
+run), ``run`` (``run_slam``: inputs -> map and filter -> loop -> outputs), ``outputs``
+(result.mcap, metrics.json, map.png), ``metrics`` and ``consistency`` (errors against the
+truth; scan consistency and loop closure), ``sim_facts``, ``benchmark`` (speed) and
+``accuracy`` (the accuracy suite).
 """
 
 import hashlib as _hashlib
@@ -35,21 +31,24 @@ from pathlib import Path as _Path
 # kernel that inlines helpers from another module keeps stale machine code when only the
 # helper's file changes. So: one hash over all kernel sources, and the package's numba
 # cache files are dropped whenever it changes.
-_KERNEL_SOURCES = ("raytrace.py", "observation.py", "grid.py", "ancestry.py", "dp_kernels.py", "reference.py",
-                   "motion.py", "scoring.py", "walk.py")
+_KERNEL_SOURCES = ("models/raytrace.py", "models/observation.py", "models/scoring.py", "models/motion.py",
+                   "sharedmap/grid.py", "sharedmap/ancestry.py", "sharedmap/walk.py", "sharedmap/dp_kernels.py",
+                   "sharedmap/reference.py", "filters/resampling.py")
+_KERNEL_DIRS = ("models", "sharedmap", "filters")
 
 
 def _refresh_numba_cache() -> None:
     here = _Path(__file__).resolve().parent
     try:
         digest = _hashlib.sha256(b"".join((here / n).read_bytes() for n in _KERNEL_SOURCES)).hexdigest()
-        cache = here / "__pycache__"
-        stamp = cache / "kernels.sha256"
+        stamp = here / "__pycache__" / "kernels.sha256"
         if stamp.exists() and stamp.read_text().strip() == digest:
             return
-        cache.mkdir(exist_ok=True)
-        for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
-            f.unlink(missing_ok=True)
+        for d in _KERNEL_DIRS:
+            cache = here / d / "__pycache__"
+            for f in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+                f.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
         stamp.write_text(digest + "\n")
     except OSError:
         pass  # read-only install: numba falls back to compiling in memory

@@ -37,8 +37,8 @@ def make_log(path: Path, seed: int = 0) -> Path:
 def _cells_traced(its, params, geo, start) -> np.ndarray:
     """Cells the scoring traces per particle and iteration (from the dead-reckoned pose)."""
     from fastmap_cli.kinematics import integrate_pose
-    from fastmap_cli.slam import observation as ob
-    from fastmap_cli.slam.raytrace import trace
+    from fastmap_cli.slam.models import observation as ob
+    from fastmap_cli.slam.models.raytrace import trace
 
     pose = np.asarray(start, np.float64)
     out = []
@@ -68,8 +68,8 @@ def every_sensor(its, description: dict, params) -> list:
     from dataclasses import replace
 
     from fastmap_cli.robot_description import sensor_mounts
-    from fastmap_cli.slam import observation as ob
-    from fastmap_cli.slam import sensor_models as sm
+    from fastmap_cli.slam.models import observation as ob
+    from fastmap_cli.slam.models import sensor_models as sm
 
     kinds = [(ob.KIND_LINE, sensor_mounts(description, "ir"), params.ir, sm.ir_rows),
              (ob.KIND_FAN, sensor_mounts(description, "sonar"), params.sonar, sm.sonar_rows)]
@@ -96,13 +96,13 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
             readings: str = "full") -> dict:
     """Time one configuration in this process; returns one table row."""
     from fastmap_cli.slam import inputs as I
-    from fastmap_cli.slam import observation as ob
     from fastmap_cli.slam import run as R
-    from fastmap_cli.slam.dpmap import SharedMap
     from fastmap_cli.slam.filters.particle import ParticleFilter
-    from fastmap_cli.slam.motion import OmniMotion
+    from fastmap_cli.slam.models import observation as ob
+    from fastmap_cli.slam.models.motion import OmniMotion
     from fastmap_cli.slam.params import SlamParams
-    from fastmap_cli.slam.reference import NaiveMap
+    from fastmap_cli.slam.sharedmap.dpmap import SharedMap
+    from fastmap_cli.slam.sharedmap.reference import NaiveMap
 
     jit_s = R.warm_up()
     params = SlamParams(particles=particles, resolution=resolution, prior="none", seed=seed)
@@ -115,7 +115,7 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
     start = np.asarray(data.course.start, np.float64)
     x0, y0, x1, y1 = data.course.world
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    from fastmap_cli.slam.dpmap import GridGeometry
+    from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
     geo = GridGeometry.covering(cx - MAP_SIZE / 2, cy - MAP_SIZE / 2, cx + MAP_SIZE / 2, cy + MAP_SIZE / 2, resolution)
     model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,

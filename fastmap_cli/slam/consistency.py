@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from fastmap_cli.slam import occupancy
-from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
+from fastmap_cli.slam.sharedmap import occupancy
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 
 
 def trajectory_map(poses: np.ndarray, beams_per_scan: list[np.ndarray], geo: GridGeometry,

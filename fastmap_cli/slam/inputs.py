@@ -26,14 +26,15 @@ from fastmap_cli.course import load_course, parse_course
 from fastmap_cli.errors import UserError
 from fastmap_cli.kinematics import integrate_pose
 from fastmap_cli.log import LogReader
-from fastmap_cli.slam import budget, laser, log_checks
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam import sensor_models as sm
-from fastmap_cli.slam.dpmap import GridGeometry
-from fastmap_cli.slam.motion import OmniMotion, body_velocity
-from fastmap_cli.slam.odometry import OdometryMotion, odometry_deltas
+from fastmap_cli.slam import budget, log_checks
+from fastmap_cli.slam.models import laser
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models import sensor_models as sm
+from fastmap_cli.slam.models.motion import OmniMotion, body_velocity
+from fastmap_cli.slam.models.odometry import OdometryMotion, odometry_deltas
 from fastmap_cli.slam.params import FilterParams, SlamParams
-from fastmap_cli.slam.prior import prior_arrays
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
+from fastmap_cli.slam.sharedmap.prior import prior_arrays
 
 NEEDED = "/motor/pots"
 RANGE_TOPICS = ("/ir/adc", "/us/ticks")

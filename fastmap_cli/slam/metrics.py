@@ -21,7 +21,7 @@ import numpy as np
 
 from fastmap_cli.course import changes_between, sample_segments  # noqa: F401  (changes_between: used as metrics.changes_between)
 from fastmap_cli.kinematics import wrap_angle
-from fastmap_cli.slam.dpmap import GridGeometry
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
 
 def interpolate_poses(t_query: np.ndarray, t: np.ndarray, poses: np.ndarray) -> np.ndarray:

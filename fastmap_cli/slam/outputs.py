@@ -17,12 +17,12 @@ from fastmap_cli.log import LogWriter
 from fastmap_cli.log import foxglove as fx
 from fastmap_cli.render import render_map_png
 from fastmap_cli.slam import consistency as cs
-from fastmap_cli.slam import laser
 from fastmap_cli.slam import metrics as mt
-from fastmap_cli.slam import occupancy as oc
-from fastmap_cli.slam.dpmap import GridGeometry
+from fastmap_cli.slam.models import laser
 from fastmap_cli.slam.params import SlamParams
-from fastmap_cli.slam.prior import course_masks
+from fastmap_cli.slam.sharedmap import occupancy as oc
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
+from fastmap_cli.slam.sharedmap.prior import course_masks
 from fastmap_cli.slam.sim_facts import sim_facts
 
 

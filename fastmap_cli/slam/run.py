@@ -15,14 +15,14 @@ from typing import Callable
 import numpy as np
 
 from fastmap_cli.errors import UserError
-from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam import outputs
-from fastmap_cli.slam.divergence import DivergenceGuard
-from fastmap_cli.slam.dpmap import GridGeometry, SharedMap
+from fastmap_cli.slam.filters.divergence import DivergenceGuard
 from fastmap_cli.slam.filters.particle import ParticleFilter
 from fastmap_cli.slam.inputs import Iteration, load_job
-from fastmap_cli.slam.motion import OmniMotion
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models.motion import OmniMotion
 from fastmap_cli.slam.params import SlamParams
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 
 
 def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int, float], None] | None = None,

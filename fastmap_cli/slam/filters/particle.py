@@ -25,13 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fastmap_cli.slam import observation as ob
 from fastmap_cli.slam.filters.resampling import (
     draw_distinct,
     effective_sample_size,
     log_normalise,
     low_variance_resample,
 )
+from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import FilterParams
 
 

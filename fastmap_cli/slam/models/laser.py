@@ -18,7 +18,7 @@ import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.robot_description import sensors_of_kind
-from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import LaserParams
 
 ODOM_TOPIC = "/odom/pose"

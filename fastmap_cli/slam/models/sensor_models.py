@@ -17,7 +17,7 @@ import numpy as np
 
 from fastmap_cli.conversions import ir_adc_to_metres, sonar_ticks_to_metres
 from fastmap_cli.robot_description import sensor_mounts
-from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import IrParams, SonarParams
 
 

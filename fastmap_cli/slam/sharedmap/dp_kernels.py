@@ -18,12 +18,12 @@ import math
 import numpy as np
 from numba import njit
 
-from fastmap_cli.slam import ancestry as at
-from fastmap_cli.slam import grid as g
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam import walk
-from fastmap_cli.slam.raytrace import trace_line
-from fastmap_cli.slam.scoring import score_particle
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models.raytrace import trace_line
+from fastmap_cli.slam.models.scoring import score_particle
+from fastmap_cli.slam.sharedmap import ancestry as at
+from fastmap_cli.slam.sharedmap import grid as g
+from fastmap_cli.slam.sharedmap import walk
 
 
 def share_array(model: np.ndarray, n: int, beams: np.ndarray) -> np.ndarray:

@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from fastmap_cli.slam import ancestry as at
-from fastmap_cli.slam import grid as g
+from fastmap_cli.slam.sharedmap import ancestry as at
+from fastmap_cli.slam.sharedmap import grid as g
 
 # Laying an entry (and restoring it) costs about as much as probing a table for a cell.
 LAY_COST = 1.0

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam.raytrace import trace_line
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models.raytrace import trace_line
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from fastmap_cli.slam import observation as ob
-from fastmap_cli.slam.dp_kernels import max_trace_cells, share_array, write_buffers, write_dense
-from fastmap_cli.slam.dpmap import GridGeometry, totals
-from fastmap_cli.slam.scoring import score_particle
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models.scoring import score_particle
+from fastmap_cli.slam.sharedmap.dp_kernels import max_trace_cells, share_array, write_buffers, write_dense
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, totals
 
 
 @njit(cache=True, nogil=True)
@@ -43,7 +43,7 @@ def naive_insert(od, oh, os_, rows, src, fade_pow, now, gx0, gy0, res, nx, ny, s
 
 
 class NaiveMap:
-    """Same interface as :class:`fastmap_cli.slam.dpmap.SharedMap`, one dense grid each."""
+    """Same interface as :class:`fastmap_cli.slam.sharedmap.dpmap.SharedMap`, one dense grid each."""
 
     def __init__(self, n_particles: int, geometry: GridGeometry, model: np.ndarray, *,
                  prior_d: np.ndarray | None = None, prior_h: np.ndarray | None = None, fade: float = 1.0, **_):

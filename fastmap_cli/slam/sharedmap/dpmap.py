@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fastmap_cli.slam import ancestry as at
-from fastmap_cli.slam import dp_kernels as dk
-from fastmap_cli.slam import grid as g
-from fastmap_cli.slam import observation as ob
+from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.sharedmap import ancestry as at
+from fastmap_cli.slam.sharedmap import dp_kernels as dk
+from fastmap_cli.slam.sharedmap import grid as g
 
 
 @dataclass(frozen=True)

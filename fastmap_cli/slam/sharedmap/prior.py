@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from fastmap_cli.course import Course, rasterize
-from fastmap_cli.slam.dpmap import GridGeometry
 from fastmap_cli.slam.params import MapParams
+from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
 
 def place_raster(mask: np.ndarray, raster_origin, geo: GridGeometry) -> np.ndarray:
