@@ -40,6 +40,9 @@ UNITS: dict[str, str] = {
     "odometry.cdt_c_sigma_t": "m per rad", "odometry.cdt_t_sigma_d": "rad per m",
     "odometry.cdt_t_sigma_t": "rad per rad", "odometry.drift_distance_sigma": "fraction",
     "odometry.drift_turn_sigma": "fraction",
+    "hierarchy.segment": "iterations (0: one level)", "hierarchy.particles": "particles",
+    "hierarchy.candidates": "poses per particle", "hierarchy.likelihood_power": "exponent",
+    "hierarchy.beam_step": "readings", "hierarchy.sigma_xy": "m per segment", "hierarchy.sigma_theta": "rad per segment",
 }
 
 # Name conventions, tried in order: (suffix or word in the name, unit).

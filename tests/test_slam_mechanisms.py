@@ -139,3 +139,33 @@ robot:
     m = run_slam(logs["assault"][1], p, tmp_path / "kidnapped", warn=warned.append)
     assert m["diverged"] is True and m["diverged_reason"] == "left_grid", m
     assert len(warned) == 1 and "diverged at iteration" in warned[0]
+
+
+def test_hierarchy_with_one_segment_is_the_flat_filter(logs, tmp_path):
+    p = SlamParams(particles=5, seed=2, resolution=0.1)
+    run_slam(logs["excerpt"], p, tmp_path / "flat")
+    run_slam(logs["excerpt"], p.with_overrides(["hierarchy.segment=1000"]), tmp_path / "one")
+    assert digest(tmp_path / "flat" / "result.mcap") == digest(tmp_path / "one" / "result.mcap")
+
+
+def test_two_levels_give_a_whole_trajectory_and_a_map(logs, tmp_path):
+    p = SlamParams(particles=5, seed=2, resolution=0.1).with_overrides(
+        ["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3"])
+    m = run_slam(logs["excerpt"], p, tmp_path / "two")
+    assert m["iterations"] == 20 and m["scan_consistency"] > 0.9, m
+    with open(tmp_path / "two" / "result.mcap", "rb") as f:
+        topics = [c.topic for _, c, _ in make_reader(f).iter_messages()]
+    assert topics.count("/slam/pose") == 20 and "/slam/map" in topics
+
+
+def test_segment_paths_move_rigidly_with_their_frame():
+    from fastmap_cli.slam.filters.hierarchy import compose, relative
+
+    rng = np.random.default_rng(4)
+    path = np.cumsum(rng.normal(0, 0.1, (1, 7, 3)), axis=1)
+    origin = np.array([1.0, -2.0, 0.7])
+    rel = relative(origin, path)
+    assert np.allclose(compose(origin[None], rel), path)
+    turned = compose(np.array([[1.0, -2.0, 0.7 + 0.1]]), rel)
+    # the whole path turned by 0.1 rad about the origin: distances to it unchanged
+    assert np.allclose(np.hypot(*(turned[0, :, :2] - origin[:2]).T), np.hypot(*(path[0, :, :2] - origin[:2]).T))

@@ -204,6 +204,26 @@ class OdometryParams:
 
 
 @dataclass
+class HierarchyParams:
+    """DP-SLAM 2.0's two levels (``filters.hierarchy``); ``segment`` 0 (or longer than the log): one level.
+
+    ``segment``: low-level iterations per high-level step (DP-SLAM's LOW_DURATION is 40);
+    ``particles`` / ``candidates``: the high level's; ``likelihood_power``: its tempering (a
+    step scores a whole segment's readings); ``beam_step``: every k-th reading of the segment
+    is scored at the high level; ``sigma_xy`` (m), ``sigma_theta`` (rad): the random rigid
+    error each candidate path gets, the drift between segments.
+    """
+
+    segment: int = 0
+    particles: int = 50
+    candidates: int = 10
+    likelihood_power: float = 0.05
+    beam_step: int = 3
+    sigma_xy: float = 0.03
+    sigma_theta: float = 0.01
+
+
+@dataclass
 class SlamParams:
     particles: int = 100
     resolution: float = 0.05
@@ -218,8 +238,9 @@ class SlamParams:
     output: OutputParams = field(default_factory=OutputParams)
     laser: LaserParams = field(default_factory=LaserParams)
     odometry: OdometryParams = field(default_factory=OdometryParams)
+    hierarchy: HierarchyParams = field(default_factory=HierarchyParams)
 
-    GROUPS = ("motion", "ir", "sonar", "model", "map", "filter", "output", "laser", "odometry")
+    GROUPS = ("motion", "ir", "sonar", "model", "map", "filter", "output", "laser", "odometry", "hierarchy")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -265,6 +286,11 @@ class SlamParams:
                     raise UserError("--set", f"{key}: must be finite (got {v})")
                 if v < 0 and not SIGNED.match(key):
                     raise UserError("--set", f"{key}: must be >= 0 (got {v})")
+        h = self.hierarchy
+        for key, v, lo in (("segment", h.segment, 0), ("particles", h.particles, 1), ("candidates", h.candidates, 1),
+                           ("beam_step", h.beam_step, 1)):
+            if not isinstance(v, int) or v < lo:
+                raise UserError("--set", f"hierarchy.{key}: must be an integer >= {lo} (got {v})")
         for g in ("filter", "laser"):
             k, how = getattr(self, g).candidates, getattr(self, g).resample
             if not isinstance(k, int) or not 1 <= k <= 1000:

@@ -16,12 +16,13 @@ import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.slam import outputs
+from fastmap_cli.slam.filters import hierarchy
 from fastmap_cli.slam.filters.divergence import DivergenceGuard
 from fastmap_cli.slam.filters.particle import ParticleFilter
 from fastmap_cli.slam.inputs import Iteration, load_job
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.models.motion import OmniMotion
-from fastmap_cli.slam.params import SlamParams
+from fastmap_cli.slam.params import FilterParams, SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 
 
@@ -41,25 +42,20 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
 
     jit_s = warm_up()
     settle_memory()
-    prior_d, prior_h = job.prior if job.prior is not None else (None, None)
-    dpmap = SharedMap(params.particles, job.geometry, job.model, prior_d=prior_d, prior_h=prior_h,
-                      fade=params.map.fade)
-    pf = ParticleFilter(dpmap, job.start, np.random.default_rng(params.seed), job.motion, job.filter_params)
-    guard = DivergenceGuard(job.geometry, params.particles)
-    seconds, online = [], []
-    n_iter = len(job.iterations)
+    loop = Loop(job, params, progress, warn)
+    seg = params.hierarchy.segment
+    two_level = 0 < seg < len(job.iterations)
     with outputs.ResultWriter(outdir, job, params) as out:
-        for k, it in enumerate(job.iterations):
-            st = pf.step(it)
-            seconds.append(st.seconds)
-            online.append(st.best_pose)
-            out.iteration(k, st, pf, dpmap)
-            if guard.update(k, st) and warn is not None:
-                warn(guard.message())
-            if progress is not None:
-                progress(k + 1, n_iter, float(np.mean(seconds)))
+        if two_level:
+            pf, dpmap, lineage_of = run_two_level(job, params, loop, out)
+        else:
+            dpmap = new_map(job, params.particles, params)
+            pf = ParticleFilter(dpmap, job.start, loop.rng, job.motion, job.filter_params)
+            loop.run(pf, dpmap, job.iterations, 0, out)
+            lineage_of = pf.lineage
         best, best_occ = out.final_maps(pf, dpmap)
-    lineage = pf.lineage(best)
+    lineage = lineage_of(best)
+    seconds, online, guard = loop.seconds, loop.online, loop.guard
     result = outputs.metrics(job, params, log_path, out.rows, seconds, np.asarray(online), lineage, best_occ,
                              dpmap, jit_s)
     result.update(guard.report())
@@ -67,6 +63,83 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
         outputs.write_png(outdir / "map.png", job, best_occ, lineage, params)
     outputs.write_json(outdir / "metrics.json", result)
     return result
+
+
+def new_map(job, n: int, params: SlamParams) -> SharedMap:
+    prior_d, prior_h = job.prior if job.prior is not None else (None, None)
+    return SharedMap(n, job.geometry, job.model, prior_d=prior_d, prior_h=prior_h, fade=params.map.fade)
+
+
+class Loop:
+    """The iteration loop of a job: steps a filter, writes each iteration, reports progress,
+    watches for divergence; keeps the seconds and online poses of every iteration."""
+
+    def __init__(self, job, params: SlamParams, progress, warn):
+        self.n_iter = len(job.iterations)
+        self.rng = np.random.default_rng(params.seed)
+        self.guard = DivergenceGuard(job.geometry, params.particles)
+        self.progress, self.warn = progress, warn
+        self.seconds: list[float] = []
+        self.online: list[np.ndarray] = []
+
+    def run(self, pf, dpmap, iterations, first: int, out) -> None:
+        for i, it in enumerate(iterations):
+            k = first + i
+            st = pf.step(it)
+            self.seconds.append(st.seconds)
+            self.online.append(st.best_pose)
+            out.iteration(k, st, pf, dpmap)
+            if self.guard.update(k, st) and self.warn is not None:
+                self.warn(self.guard.message())
+            if self.progress is not None:
+                self.progress(k + 1, self.n_iter, float(np.mean(self.seconds)))
+
+
+def run_two_level(job, params: SlamParams, loop: Loop, out):
+    """DP-SLAM 2.0 (``filters.hierarchy``): each segment mapped by a fresh low-level filter
+    from the high level's best pose, then one high-level step over the segment's paths.
+    Returns (the high-level filter, its map, lineage_of(j) -> (K, 3) poses at every iteration)."""
+    hp = params.hierarchy
+    high_map = new_map(job, hp.particles, params)
+    high_fp = FilterParams(likelihood_power=hp.likelihood_power, candidates=hp.candidates, resample="distinct")
+    high = ParticleFilter(high_map, job.start, np.random.default_rng(params.seed + 2), None, high_fp, keep_slots=True)
+    ends: list[int] = []
+    for s0 in range(0, len(job.iterations), hp.segment):
+        its = job.iterations[s0:s0 + hp.segment]
+        start = high.poses[high.best_index()].copy()
+        low_map = new_map(job, params.particles, params)
+        low = ParticleFilter(low_map, start, loop.rng, job.motion, job.filter_params, keep_slots=True)
+        loop.run(low, low_map, its, s0, out)
+        t0 = time.perf_counter()
+        _, first = np.unique(low_map.node, return_index=True)
+        paths = np.stack([np.concatenate([low.path(j), low.lineage(j)]) for j in first])
+        weights = np.exp(low.logw[first] - np.max(low.logw[first]))
+        high.motion = hierarchy.SegmentMotion(hierarchy.relative(start, paths), weights, hp.sigma_xy, hp.sigma_theta)
+        high.step(segment_iteration(its, hp.beam_step))
+        ends.append(len(its))
+        loop.seconds[-1] += time.perf_counter() - t0
+
+    def lineage_of(j: int) -> np.ndarray:
+        parts = []
+        for t in range(len(high.hist_slots) - 1, -1, -1):
+            parts.append(high.hist_slots[t][j][-ends[t]:])
+            j = int(high.hist_parent[t][j])
+        return np.concatenate(parts[::-1])
+
+    return high, high_map, lineage_of
+
+
+def segment_iteration(its: list[Iteration], beam_step: int) -> Iteration:
+    """One high-level iteration: every ``beam_step``-th reading of the segment, each at its
+    slot among all the segment's slots (then one slot per iteration end, unused by readings)."""
+    rows, offset = [], 0
+    for it in its:
+        b = it.beams.copy()
+        b[:, ob.B_SLOT] += offset
+        rows.append(b)
+        offset += len(it.taus)
+    beams = np.concatenate(rows)[::beam_step] if rows else np.zeros((0, ob.BEAM_FIELDS))
+    return Iteration(its[0].t0, its[-1].t1, None, np.zeros(offset + len(its)), np.ascontiguousarray(beams))
 
 
 def settle_memory() -> None:

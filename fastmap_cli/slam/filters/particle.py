@@ -72,7 +72,7 @@ class ParticleFilter:
     """
 
     def __init__(self, dpmap, start_pose, rng: np.random.Generator, motion, filter_params: FilterParams,
-                 keep_history: bool = True):
+                 keep_history: bool = True, keep_slots: bool = False):
         self.map = dpmap
         self.n = dpmap.n
         self.poses = np.tile(np.asarray(start_pose, np.float64), (self.n, 1))
@@ -83,10 +83,13 @@ class ParticleFilter:
         k = int(filter_params.candidates)
         self.candidates = k
         self.children = np.full(self.n, k, np.int64)   # proposals per particle (candidate mode)
-        self.drift = motion.initial_drift(self.n, rng)   # (N, D) per-particle motion calibration, or None
+        # (N, D) per-particle motion calibration, or None (a motion set later, as the high level's, has none)
+        self.drift = None if motion is None else motion.initial_drift(self.n, rng)
         self.keep_history = keep_history
         self.hist_poses: list[np.ndarray] = []
         self.hist_parent: list[np.ndarray] = []
+        self.keep_slots = keep_slots                     # also keep the survivors' slot poses (``path``)
+        self.hist_slots: list[np.ndarray] = []
 
     @property
     def flat(self) -> bool:
@@ -143,6 +146,8 @@ class ParticleFilter:
         if self.keep_history:
             self.hist_poses.append(self.poses.astype(np.float32))
             self.hist_parent.append(parent_of.astype(np.int32))
+            if self.keep_slots:
+                self.hist_slots.append(slots[idx].astype(np.float64))
         return StepStats(ess=ess, distinct_parents=distinct, resampled=resampled, best=best_new,
                          best_pose=new_poses[best_c].copy(), best_log_weight=best_lw,
                          seconds=time.perf_counter() - t0, candidates=len(new_poses),
@@ -164,6 +169,14 @@ class ParticleFilter:
 
     def best_index(self) -> int:
         return int(np.argmax(self.logw))
+
+    def path(self, j: int) -> np.ndarray:
+        """(sum of S, 3) slot poses of particle j's ancestors, step after step (``keep_slots``)."""
+        parts = []
+        for t in range(len(self.hist_slots) - 1, -1, -1):
+            parts.append(self.hist_slots[t][j])
+            j = int(self.hist_parent[t][j])
+        return np.concatenate(parts[::-1]) if parts else np.zeros((0, 3))
 
     def lineage(self, j: int) -> np.ndarray:
         """(K, 3) poses of particle j's ancestors at every iteration (its own at the end)."""
