@@ -42,7 +42,8 @@ UNITS: dict[str, str] = {
     "odometry.drift_turn_sigma": "fraction",
     "hierarchy.segment": "iterations (0: one level)", "hierarchy.particles": "particles",
     "hierarchy.candidates": "poses per particle", "hierarchy.likelihood_power": "exponent",
-    "hierarchy.beam_step": "readings", "hierarchy.sigma_xy": "m per segment", "hierarchy.sigma_theta": "rad per segment",
+    "hierarchy.beam_step": "readings", "hierarchy.sigma_xy": "m per segment",
+    "hierarchy.sigma_theta": "rad per segment",
 }
 
 # Name conventions, tried in order: (suffix or word in the name, unit).
