@@ -24,13 +24,14 @@ import numpy as np
 
 from fastmap_cli.course import load_course, parse_course
 from fastmap_cli.errors import UserError
-from fastmap_cli.kinematics import integrate_pose
+from fastmap_cli.kinematics import integrate_pose, pots_to_body_velocity
 from fastmap_cli.log import LogReader
+from fastmap_cli.robot_description import sensor_mounts
 from fastmap_cli.slam import budget, log_checks
 from fastmap_cli.slam.models import laser
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.models import sensor_models as sm
-from fastmap_cli.slam.models.motion import OmniMotion, body_velocity
+from fastmap_cli.slam.models.motion import OmniMotion
 from fastmap_cli.slam.models.odometry import OdometryMotion, odometry_deltas
 from fastmap_cli.slam.params import FilterParams, SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
@@ -179,8 +180,8 @@ def read_log(path, reader: LogReader | None = None) -> LogData:
     raw = reader.attachments.get("course.yaml")
     if raw:
         course = parse_course(raw, source=f"{path}:course.yaml")
-    n_ir = len(sm.mounts(desc, "ir"))
-    n_us = len(sm.mounts(desc, "sonar"))
+    n_ir = len(sensor_mounts(desc, "ir"))
+    n_us = len(sensor_mounts(desc, "sonar"))
 
     def rows(topic, fn):
         out_t, out = [], []
@@ -249,7 +250,7 @@ def build_iterations(data: LogData, params: SlamParams) -> list[Iteration]:
     order = np.argsort(data.pots_t, kind="stable")
     pt, pots = data.pots_t[order], data.pots[order]
     t, kind, sensor, ranges = _readings(data, params)
-    ir_m, us_m = sm.mounts(desc, "ir"), sm.mounts(desc, "sonar")
+    ir_m, us_m = sensor_mounts(desc, "ir"), sensor_mounts(desc, "sonar")
     out = []
     n_ir, n_us = len(ir_m), len(us_m)
     for k in range(len(pt)):
@@ -272,7 +273,8 @@ def build_iterations(data: LogData, params: SlamParams) -> list[Iteration]:
             beams[is_ir] = sm.ir_rows(sensor[sel][is_ir], ranges[sel][is_ir], slot[is_ir], ir_m, params.ir)
         if (~is_ir).any():
             beams[~is_ir] = sm.sonar_rows(sensor[sel][~is_ir], ranges[sel][~is_ir], slot[~is_ir], us_m, params.sonar)
-        out.append(Iteration(float(t0), float(t1), body_velocity(pots[k], desc), taus.astype(np.float64), beams))
+        v = pots_to_body_velocity(pots[k], desc)
+        out.append(Iteration(float(t0), float(t1), v, taus.astype(np.float64), beams))
     return out
 
 

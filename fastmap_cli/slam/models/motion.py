@@ -15,13 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fastmap_cli.kinematics import pots_to_body_velocity
 from fastmap_cli.slam.params import MotionParams
-
-
-def body_velocity(pots, description: dict) -> np.ndarray:
-    """(vx, vy, omega) that pot codes command (m/s, m/s, rad/s)."""
-    return pots_to_body_velocity(pots, description)
 
 
 class OmniMotion:

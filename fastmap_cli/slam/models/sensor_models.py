@@ -16,7 +16,6 @@ import math
 import numpy as np
 
 from fastmap_cli.conversions import ir_adc_to_metres, sonar_ticks_to_metres
-from fastmap_cli.robot_description import sensor_mounts
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import IrParams, SonarParams
 
@@ -63,9 +62,6 @@ def fan_half_angle(r, p: SonarParams):
     ratio = np.clip(r / p.cone_range, 0.0, 1.0) ** (1.0 / p.cone_exponent)
     half = (2.0 / math.pi) * A * np.arccos(ratio)
     return np.clip(half, math.radians(p.fan_min_half_deg), math.radians(p.fan_max_half_deg))
-
-
-mounts = sensor_mounts  # the old name, still called by slam/run.py
 
 
 def ir_rows(sensor_idx, ranges, slots, ir_mounts: np.ndarray, p: IrParams) -> np.ndarray:

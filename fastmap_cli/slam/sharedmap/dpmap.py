@@ -53,9 +53,6 @@ class GridGeometry:
     def n_cells(self) -> int:
         return self.nx * self.ny
 
-    def cell_of(self, x: float, y: float) -> tuple[int, int]:
-        return int(np.floor((x - self.x0) / self.resolution)), int(np.floor((y - self.y0) / self.resolution))
-
     @staticmethod
     def covering(xmin: float, ymin: float, xmax: float, ymax: float, resolution: float) -> "GridGeometry":
         nx = int(np.ceil((xmax - xmin) / resolution - 1e-9))
@@ -146,9 +143,9 @@ class SharedMap:
         dk.paint_map(self.tree[0], self.tables, self.pool, self.root, int(self.node[j]), d, h, s)
         return d, h, s
 
-    def cell_values(self, j: int, at_time: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def cell_values(self, j: int) -> tuple[np.ndarray, np.ndarray]:
         d, h, s = self.observed(j)
-        return totals(d, h, s, self.prior, self.fade_pow, self.now if at_time is None else at_time)
+        return totals(d, h, s, self.prior, self.fade_pow, self.now)
 
     # ---- bookkeeping -----------------------------------------------------------------
     @property

@@ -103,9 +103,8 @@ class NaiveMap:
     def observed(self, j: int):
         return self.od[j].copy(), self.oh[j].copy(), self.os[j].copy()
 
-    def cell_values(self, j: int, at_time: int | None = None):
-        return totals(self.od[j], self.oh[j], self.os[j], self.prior, self.fade_pow,
-                      self.now if at_time is None else at_time)
+    def cell_values(self, j: int):
+        return totals(self.od[j], self.oh[j], self.os[j], self.prior, self.fade_pow, self.now)
 
     @property
     def tree_nodes(self) -> int:
