@@ -15,22 +15,21 @@ from fastmap_cli.slam.sharedmap.reference import NaiveMap
 
 
 def random_beams(rng, n_beams, n_slots):
-    beams = np.zeros((n_beams, ob.BEAM_FIELDS))
-    for b in range(n_beams):
+    cols = {k: [] for k in ("kind", "slot", "mount", "rng", "sigma", "half", "lines", "free_w")}
+    for _ in range(n_beams):
         fan = rng.random() < 0.5
-        beams[b, ob.B_KIND] = ob.KIND_FAN if fan else ob.KIND_LINE
-        beams[b, ob.B_SLOT] = rng.integers(n_slots)
-        beams[b, ob.B_MX:ob.B_MY + 1] = rng.uniform(-0.2, 0.2, 2)
-        beams[b, ob.B_YAW] = rng.uniform(-np.pi, np.pi)
-        beams[b, ob.B_RANGE] = rng.uniform(0.1, 1.5)
-        beams[b, ob.B_SIGMA] = rng.uniform(0.01, 0.08)
-        beams[b, ob.B_HALF] = rng.uniform(0.05, 0.4) if fan else 0.0
-        beams[b, ob.B_LINES] = rng.integers(2, 6) if fan else 1
-        beams[b, ob.B_FREE_W] = rng.choice([1.0, 0.5])
-        beams[b, ob.B_STOP_W] = 1.0
-        beams[b, ob.B_EPS] = 0.05
-        beams[b, ob.B_UNIFORM] = 0.25
-    return beams
+        cols["kind"].append(ob.KIND_FAN if fan else ob.KIND_LINE)
+        cols["slot"].append(rng.integers(n_slots))
+        mxy = rng.uniform(-0.2, 0.2, 2)
+        cols["mount"].append((mxy[0], mxy[1], rng.uniform(-np.pi, np.pi)))
+        cols["rng"].append(rng.uniform(0.1, 1.5))
+        cols["sigma"].append(rng.uniform(0.01, 0.08))
+        cols["half"].append(rng.uniform(0.05, 0.4) if fan else 0.0)
+        cols["lines"].append(rng.integers(2, 6) if fan else 1)
+        cols["free_w"].append(rng.choice([1.0, 0.5]))
+    cols = {k: np.asarray(v, np.float64).reshape(n_beams, 3) if k == "mount" else np.asarray(v, np.float64)
+            for k, v in cols.items()}
+    return ob.beam_rows(n_beams, **cols, stop_w=1.0, eps=0.05, uniform=0.25)
 
 
 def random_selection(rng, n):

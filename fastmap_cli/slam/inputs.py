@@ -268,7 +268,7 @@ def build_iterations(data: LogData, params: SlamParams) -> list[Iteration]:
         tau = np.clip((t[sel] - t0) / dt, 0.0, 1.0) if dt > 0 else np.zeros(len(sel))
         taus, slot = np.unique(np.round(tau, 6), return_inverse=True)
         is_ir = kind[sel] == 0
-        beams = np.zeros((len(sel), ob.BEAM_FIELDS))
+        beams = ob.beam_rows(len(sel))
         if is_ir.any():
             beams[is_ir] = sm.ir_rows(sensor[sel][is_ir], ranges[sel][is_ir], slot[is_ir], ir_m, params.ir)
         if (~is_ir).any():

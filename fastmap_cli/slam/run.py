@@ -138,7 +138,7 @@ def segment_iteration(its: list[Iteration], beam_step: int) -> Iteration:
         b[:, ob.B_SLOT] += offset
         rows.append(b)
         offset += len(it.taus)
-    beams = np.concatenate(rows)[::beam_step] if rows else np.zeros((0, ob.BEAM_FIELDS))
+    beams = np.concatenate(rows)[::beam_step] if rows else ob.beam_rows(0)
     return Iteration(its[0].t0, its[-1].t1, None, np.zeros(offset + len(its)), np.ascontiguousarray(beams))
 
 
@@ -154,15 +154,8 @@ def warm_up() -> float:
     """Compile (or load from cache) the numba kernels; returns the seconds it took."""
     t = time.perf_counter()
     geo = GridGeometry(0.0, 0.0, 0.1, 8, 8)
-    beams = np.zeros((2, ob.BEAM_FIELDS))
-    beams[:, ob.B_RANGE] = 0.3
-    beams[:, ob.B_SIGMA] = 0.02
-    beams[:, ob.B_LINES] = (1, 3)
-    beams[:, ob.B_KIND] = (0, 1)
-    beams[:, ob.B_HALF] = (0.0, 0.2)
-    beams[:, ob.B_FREE_W] = beams[:, ob.B_STOP_W] = 1.0
-    beams[:, ob.B_EPS] = 0.1
-    beams[:, ob.B_UNIFORM] = 1.0
+    beams = ob.beam_rows(2, kind=(0, 1), rng=0.3, sigma=0.02, half=(0.0, 0.2), lines=(1, 3),
+                         free_w=1.0, stop_w=1.0, eps=0.1, uniform=1.0)
     it = Iteration(0.0, 0.3, np.array([0.05, 0.0, 0.1]), np.array([0.0, 1.0]), beams)
     p = SlamParams()
     for fp in (p.filter, type(p.filter)(candidates=2, resample="distinct")):

@@ -126,19 +126,9 @@ def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_ran
     mounts[:, 1] = mount[1]
     mounts[:, 2] = mount[2] + np.asarray(angles, np.float64)[sel]
     rr = r[0, sel]
-    rows = np.zeros((k, ob.BEAM_FIELDS))
-    rows[:, ob.B_KIND] = ob.KIND_LINE
-    rows[:, ob.B_SLOT] = slot
-    rows[:, ob.B_MX:ob.B_YAW + 1] = mounts
-    rows[:, ob.B_RANGE] = rr
-    rows[:, ob.B_SIGMA] = p.sigma + p.sigma_per_m * rr
-    rows[:, ob.B_HALF] = 0.0
-    rows[:, ob.B_LINES] = 1
-    rows[:, ob.B_FREE_W] = p.free_weight
-    rows[:, ob.B_STOP_W] = p.stop_weight
-    rows[:, ob.B_EPS] = p.outlier
-    rows[:, ob.B_UNIFORM] = p.outlier_density if p.outlier_density > 0 else 1.0 / max_range
-    return rows
+    return ob.beam_rows(k, kind=ob.KIND_LINE, slot=slot, mount=mounts, rng=rr, sigma=p.sigma + p.sigma_per_m * rr,
+                        half=0.0, lines=1, free_w=p.free_weight, stop_w=p.stop_weight, eps=p.outlier,
+                        uniform=p.outlier_density if p.outlier_density > 0 else 1.0 / max_range)
 
 
 def endpoints(poses: np.ndarray, ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray,

@@ -48,6 +48,26 @@ BEAM_FIELDS = 13
 KIND_LINE = 0
 KIND_FAN = 1
 
+
+def beam_rows(n: int, kind=KIND_LINE, slot=0, mount=0.0, rng=0.0, sigma=0.0, half=0.0, lines=1,
+              free_w=0.0, stop_w=0.0, eps=0.0, uniform=0.0) -> np.ndarray:
+    """A beam table (n, BEAM_FIELDS), float64: one keyword per column (``mount`` fills
+    B_MX, B_MY, B_YAW; ``rng`` is the measured range B_RANGE); scalars and arrays broadcast
+    to the n rows."""
+    rows = np.zeros((n, BEAM_FIELDS))
+    rows[:, B_KIND] = kind
+    rows[:, B_SLOT] = slot
+    rows[:, B_MX:B_YAW + 1] = mount
+    rows[:, B_RANGE] = rng
+    rows[:, B_SIGMA] = sigma
+    rows[:, B_HALF] = half
+    rows[:, B_LINES] = lines
+    rows[:, B_FREE_W] = free_w
+    rows[:, B_STOP_W] = stop_w
+    rows[:, B_EPS] = eps
+    rows[:, B_UNIFORM] = uniform
+    return rows
+
 # Model parameter vector (float64 array of shape (MODEL_FIELDS,)).
 M_TWEAK_D = 0    # m
 M_TWEAK_H = 1    # stops

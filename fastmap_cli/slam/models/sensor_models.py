@@ -68,35 +68,17 @@ def ir_rows(sensor_idx, ranges, slots, ir_mounts: np.ndarray, p: IrParams) -> np
     """Beam table rows (k, BEAM_FIELDS) for IR readings ``ranges`` of sensors ``sensor_idx``."""
     sensor_idx = np.asarray(sensor_idx, np.int64)
     ranges = np.asarray(ranges, np.float64)
-    rows = np.zeros((len(ranges), ob.BEAM_FIELDS))
-    rows[:, ob.B_KIND] = ob.KIND_LINE
-    rows[:, ob.B_SLOT] = slots
-    rows[:, ob.B_MX:ob.B_YAW + 1] = ir_mounts[sensor_idx]
-    rows[:, ob.B_RANGE] = ranges
-    rows[:, ob.B_SIGMA] = ir_sigma(ranges, p)
-    rows[:, ob.B_HALF] = 0.0
-    rows[:, ob.B_LINES] = 1
-    rows[:, ob.B_FREE_W] = p.free_weight
-    rows[:, ob.B_STOP_W] = p.stop_weight
-    rows[:, ob.B_EPS] = p.outlier
-    rows[:, ob.B_UNIFORM] = 1.0 / p.max_range
-    return rows
+    return ob.beam_rows(len(ranges), kind=ob.KIND_LINE, slot=slots, mount=ir_mounts[sensor_idx], rng=ranges,
+                        sigma=ir_sigma(ranges, p), half=0.0, lines=1, free_w=p.free_weight,
+                        stop_w=p.stop_weight, eps=p.outlier, uniform=1.0 / p.max_range)
 
 
 def sonar_rows(sensor_idx, ranges, slots, us_mounts: np.ndarray, p: SonarParams) -> np.ndarray:
     """Beam table rows (k, BEAM_FIELDS) for sonar readings (fans of lines)."""
     sensor_idx = np.asarray(sensor_idx, np.int64)
     ranges = np.asarray(ranges, np.float64)
-    rows = np.zeros((len(ranges), ob.BEAM_FIELDS))
-    rows[:, ob.B_KIND] = ob.KIND_FAN if p.fan_lines > 1 else ob.KIND_LINE
-    rows[:, ob.B_SLOT] = slots
-    rows[:, ob.B_MX:ob.B_YAW + 1] = us_mounts[sensor_idx]
-    rows[:, ob.B_RANGE] = ranges
-    rows[:, ob.B_SIGMA] = sonar_sigma(ranges, p)
-    rows[:, ob.B_HALF] = fan_half_angle(ranges, p) if p.fan_lines > 1 else 0.0
-    rows[:, ob.B_LINES] = p.fan_lines
-    rows[:, ob.B_FREE_W] = p.free_weight
-    rows[:, ob.B_STOP_W] = p.stop_weight
-    rows[:, ob.B_EPS] = p.outlier
-    rows[:, ob.B_UNIFORM] = 1.0 / p.max_range
-    return rows
+    fan = p.fan_lines > 1
+    return ob.beam_rows(len(ranges), kind=ob.KIND_FAN if fan else ob.KIND_LINE, slot=slots,
+                        mount=us_mounts[sensor_idx], rng=ranges, sigma=sonar_sigma(ranges, p),
+                        half=fan_half_angle(ranges, p) if fan else 0.0, lines=p.fan_lines,
+                        free_w=p.free_weight, stop_w=p.stop_weight, eps=p.outlier, uniform=1.0 / p.max_range)
