@@ -54,7 +54,7 @@ def test_true_pose_scores_higher_than_displaced_ones(logs):
     pd, ph = prior_arrays(course, geo, params.map)
     offsets = np.array([[0, 0, 0], [0.1, 0, 0], [-0.1, 0, 0], [0, 0.1, 0], [0, -0.1, 0],
                         [0, 0, 0.1], [0, 0, -0.1], [0.07, 0.07, 0.07]])
-    model = ob.model_vector(params.model.tweak_d, params.model.tweak_h)
+    model = ob.model_from_params(params)
     total = np.zeros(len(offsets))
     majority = tested = 0
     for it in its:

@@ -118,8 +118,7 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
     from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
     geo = GridGeometry.covering(cx - MAP_SIZE / 2, cy - MAP_SIZE / 2, cx + MAP_SIZE / 2, cy + MAP_SIZE / 2, resolution)
-    model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
-                            params.model.robust_update, params.sonar.share_stops)
+    model = ob.model_from_params(params)
     cls = SharedMap if impl == "shared" else NaiveMap
     if impl == "naive":
         # warm the reference's own kernels too

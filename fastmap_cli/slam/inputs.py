@@ -123,8 +123,7 @@ def _omni_job(data: LogData, params: SlamParams) -> Job:
     geo = budget.checked_geometry(make_geometry, frame_course, start, np.vstack([start[None, :2], dr[:, :2]]), params,
                                   data.path)
     prior = prior_arrays(prior_course, geo, params.map) if prior_course is not None else None
-    model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
-                            params.model.robust_update, params.sonar.share_stops)
+    model = ob.model_from_params(params)
     return Job(kind="omni", data=data, iterations=iterations, times=np.array([it.t1 for it in iterations]),
                start=start, reference=dr, geometry=geo, model=model, prior=prior,
                motion=OmniMotion(params.motion, float(data.description["wheels"]["base_radius"])),
@@ -146,8 +145,7 @@ def _laser_job(log, params: SlamParams) -> Job:
                             laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, params.laser))
                   for k in range(len(odom))]
     reach = float(np.max(log.ranges[used], initial=0.0)) + params.map.margin
-    model = ob.model_vector(params.model.tweak_d, params.model.tweak_h, params.model.k_sigma, params.model.tau_max,
-                            params.model.robust_update)
+    model = ob.model_from_params(params, laser=True)
     return Job(kind="laser", data=log, iterations=iterations, times=np.asarray(log.t, np.float64),
                start=odom[0].copy(), reference=odom,
                geometry=budget.checked_laser_geometry(laser_geometry, odom[:, :2], reach, params, log.path),

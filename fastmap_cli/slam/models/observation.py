@@ -92,6 +92,14 @@ def model_vector(tweak_d: float, tweak_h: float, k_sigma: float = 3.0, tau_max: 
     return m
 
 
+def model_from_params(params, laser: bool = False) -> np.ndarray:
+    """The model vector of a run's ``params.SlamParams``: ``params.model``'s values, and
+    ``params.sonar.share_stops`` unless ``laser`` (a laser log has no fans)."""
+    m = params.model
+    return model_vector(m.tweak_d, m.tweak_h, m.k_sigma, m.tau_max, m.robust_update,
+                        False if laser else params.sonar.share_stops)
+
+
 @njit(cache=True, nogil=True, inline="always")
 def beam_origin(slot_poses, j, beams, b):
     """World (x, y, yaw) of beam b's sensor for particle j (``slot_poses`` (N, S, 3))."""
