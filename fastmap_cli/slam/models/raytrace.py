@@ -8,9 +8,14 @@ Grid convention (docs/internals.md): cell ``(ix, iy)`` covers
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
+
+# The grid geometry as the kernels take it (a numba-compatible named tuple of scalars):
+# cell (ix, iy) covers [x0 + ix*res, ...) x [y0 + iy*res, ...); floats x0, y0, res, ints nx, ny.
+Grid = namedtuple("Grid", ["x0", "y0", "res", "nx", "ny"])
 
 
 def max_cells(length: float, resolution: float) -> int:

@@ -49,7 +49,7 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now
 
 
 @njit(cache=True, nogil=True)
-def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, model,
+def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, grid, slot_poses, beams, model,
                    cells, seg, s_in, lp, best_out, inlier_out, share_out):
     """Log likelihood of particle j's readings in the dense map ``(vd, vh, vs)`` over the prior.
 
@@ -57,6 +57,7 @@ def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny, 
     lines), ``inlier_out[j, b]`` and, when stops are shared, ``share_out[j, b, :]``.
     ``cells, seg, s_in`` are trace buffers, ``lp`` (>= 64,) scratch for a fan's lines.
     """
+    gx0, gy0, res, nx, ny = grid   # flat scalars for the probe loops
     tweak_d = model[ob.M_TWEAK_D]
     tweak_h = model[ob.M_TWEAK_H]
     k_sigma = model[ob.M_K_SIGMA]

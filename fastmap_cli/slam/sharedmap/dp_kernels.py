@@ -52,7 +52,7 @@ def max_trace_cells(beams: np.ndarray, model: np.ndarray, res: float) -> int:
 
 
 @njit(cache=True, nogil=True)
-def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
+def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
              node, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out, share_out):
     """Log likelihood of every particle's readings in the map of its node.
 
@@ -84,7 +84,7 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
             top, depth = walk.enter(toff, tcls, slots, rd, rh, rs, undo, marks, top, depth, v)
             for k in range(start[v], start[v + 1]):
                 j = items[k]
-                loglik_out[j] = score_particle(j, rd, rh, rs, pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
+                loglik_out[j] = score_particle(j, rd, rh, rs, pd, ph, fade_pow, now, grid,
                                                slot_poses, beams, model, cells, seg, s_in, lp, best_out,
                                                inlier_out, share_out)
         else:
@@ -92,7 +92,7 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, gx0, gy0, res, nx, ny,
 
 
 @njit(cache=True, nogil=True, inline="always")
-def line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, cells, seg, s_in,
+def line_updates(j, b, k, slot_poses, beams, best, inlier, share, grid, cells, seg, s_in,
                  u_dd, u_dh):
     """Particle j's map update along line k of reading b; returns n, the cells updated.
 
@@ -102,6 +102,7 @@ def line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res,
     4.4.2); everything is weighted by the reading's inlier weight. With ``share`` of shape
     (N, B, lines) (not (1, 1, 1)) every fan line's end gets its share of the stop instead.
     """
+    gx0, gy0, res, nx, ny = grid   # flat scalars for the probe loops
     ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
     r = beams[b, ob.B_RANGE]
     n_lines = int(beams[b, ob.B_LINES])
@@ -134,13 +135,13 @@ def line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res,
 
 
 @njit(cache=True, nogil=True)
-def write_dense(j, vd, vh, vs, fade_pow, now, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, bufs):
+def write_dense(j, vd, vh, vs, fade_pow, now, slot_poses, beams, best, inlier, share, grid, bufs):
     """Write particle j's readings into the dense map ``(vd, vh, vs)`` (its own grid, or the
     root's), line after line."""
     cells, seg, s_in, u_dd, u_dh = bufs
     for b in range(beams.shape[0]):
         for k in range(int(beams[b, ob.B_LINES])):
-            n = line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny,
+            n = line_updates(j, b, k, slot_poses, beams, best, inlier, share, grid,
                              cells, seg, s_in, u_dd, u_dh)
             for i in range(n):
                 c = cells[i]
@@ -204,7 +205,7 @@ def plan_commit(T, node, idx, mark):
 
 @njit(cache=True, nogil=True)
 def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gstate, fade_pow, now, start, stop,
-                 slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny, bufs):
+                 slot_poses, beams, best, inlier, share, grid, bufs):
     """Write survivor j's readings into node t's table, line after line, from position
     ``pos = [b, k, i, n]`` (reading, line, cell, cells of the traced line or -1) on.
 
@@ -221,7 +222,7 @@ def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gst
     while b < beams.shape[0]:
         while k < int(beams[b, ob.B_LINES]):
             if n < 0:
-                n = line_updates(j, b, k, slot_poses, beams, best, inlier, share, gx0, gy0, res, nx, ny,
+                n = line_updates(j, b, k, slot_poses, beams, best, inlier, share, grid,
                                  cells, seg, s_in, u_dd, u_dh)
                 i = 0
             while i < n:
@@ -257,13 +258,13 @@ def _write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gst
 
 
 @njit(cache=True, nogil=True)
-def _write_target(t, j, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, nx, ny,
+def _write_target(t, j, parent, tables, alive, pool, gstate, fheads, root, fade_pow, now, grid,
                   slot_poses, beams, best, inlier, share, bufs, cells_each, start, stop):
     """Write survivor j's readings under node t; the walk stands at t's frontier ``stop``
     and t's map below it is the nodes from ``start`` up. Returns the pool."""
     if t == at.ROOT:
         write_dense(j, root[0], root[1], root[2], fade_pow, now, slot_poses, beams, best, inlier, share,
-                    gx0, gy0, res, nx, ny, bufs)
+                    grid, bufs)
         return pool
     if (gstate[0] - gstate[2]) * 4 > gstate[2] + (1 << 20):
         # freed blocks of classes nobody asks for: slide the live tables down
@@ -281,13 +282,13 @@ def _write_target(t, j, parent, tables, alive, pool, gstate, fheads, root, fade_
             pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(4) * (tables[2][t] + need) + 64)
         if _write_lines(pos, t, j, parent, tables[0], tables[1], tables[2], pool[0], pool[1], root[0], root[1],
                         root[2], gstate, fade_pow, now, start, stop, slot_poses, beams, best, inlier, share,
-                        gx0, gy0, res, nx, ny, bufs):
+                        grid, bufs):
             return pool
         need = np.int64(1)
 
 
 @njit(cache=True, nogil=True)
-def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, nx, ny,
+def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid,
            tgt_node, tgt_src, slot_poses, beams, best, inlier, share, bufs, cells_each):
     """Write the readings of each survivor ``tgt_src[m]`` under node ``tgt_node[m]``.
 
@@ -318,7 +319,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, gx0, gy0, res, 
                 # a laid target's absent cells read the view; an unlaid one's start above it
                 first = t if laid[t] else parent[t]
                 pool = _write_target(t, tgt_src[m], parent, tables, alive, pool, gstate, fheads, root, fade_pow, now,
-                                     gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share, bufs,
+                                     grid, slot_poses, beams, best, inlier, share, bufs,
                                      cells_each, first, v)
         else:
             top, depth = walk.leave(rd, rh, rs, undo, marks, top, depth)

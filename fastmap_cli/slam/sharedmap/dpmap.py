@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.models.raytrace import Grid
 from fastmap_cli.slam.sharedmap import ancestry as at
 from fastmap_cli.slam.sharedmap import dp_kernels as dk
 from fastmap_cli.slam.sharedmap import grid as g
@@ -52,6 +53,10 @@ class GridGeometry:
     @property
     def n_cells(self) -> int:
         return self.nx * self.ny
+
+    def kernel_grid(self) -> Grid:
+        """The geometry as the kernels take it."""
+        return Grid(self.x0, self.y0, self.resolution, self.nx, self.ny)
 
     @staticmethod
     def covering(xmin: float, ymin: float, xmax: float, ymax: float, resolution: float) -> "GridGeometry":
@@ -105,7 +110,7 @@ class SharedMap:
         self._share = dk.share_array(self.model, m, beams)
         if len(beams):
             dk.evaluate(self.tree, self.tables, self.pool, self.root, self.prior, self.fade_pow,
-                        np.int32(self.now + 1), geo.x0, geo.y0, geo.resolution, geo.nx, geo.ny,
+                        np.int32(self.now + 1), geo.kernel_grid(),
                         self._nodes_of(parents), np.ascontiguousarray(slot_poses, np.float64),
                         np.ascontiguousarray(beams, np.float64), self.model,
                         dk.max_trace_cells(beams, self.model, geo.resolution), loglik, best, inlier, self._share)
@@ -121,8 +126,8 @@ class SharedMap:
         new_node, tgt_node, tgt_src = dk.plan_commit(self.tree, self._nodes_of(parents), idx, self._mark)
         if len(beams):
             self.pool = dk.insert(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
-                                  self.fade_pow, np.int32(self.now), geo.x0, geo.y0, geo.resolution,
-                                  geo.nx, geo.ny, tgt_node, tgt_src, np.ascontiguousarray(slot_poses, np.float64),
+                                  self.fade_pow, np.int32(self.now), geo.kernel_grid(), tgt_node, tgt_src,
+                                  np.ascontiguousarray(slot_poses, np.float64),
                                   np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                                   np.ascontiguousarray(inlier, np.float32), self._share,
                                   dk.write_buffers(dk.max_trace_cells(beams, self.model, geo.resolution)),

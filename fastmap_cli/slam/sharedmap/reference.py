@@ -17,7 +17,7 @@ from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, totals
 
 
 @njit(cache=True, nogil=True)
-def naive_evaluate(od, oh, os_, grid_of, prior, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, model,
+def naive_evaluate(od, oh, os_, grid_of, prior, fade_pow, now, grid, slot_poses, beams, model,
                    max_cells, loglik_out, best_out, inlier_out, share_out):
     """Score every pose j against the grid ``grid_of[j]`` (rows of ``od, oh, os_``)."""
     lp = np.zeros(64, np.float64)
@@ -27,19 +27,19 @@ def naive_evaluate(od, oh, os_, grid_of, prior, fade_pow, now, gx0, gy0, res, nx
     pd, ph = prior
     for j in range(grid_of.shape[0]):
         g = grid_of[j]
-        loglik_out[j] = score_particle(j, od[g], oh[g], os_[g], pd, ph, fade_pow, now, gx0, gy0, res, nx, ny,
+        loglik_out[j] = score_particle(j, od[g], oh[g], os_[g], pd, ph, fade_pow, now, grid,
                                        slot_poses, beams, model, cells, seg, s_in, lp, best_out, inlier_out,
                                        share_out)
 
 
 @njit(cache=True, nogil=True)
-def naive_insert(od, oh, os_, rows, src, fade_pow, now, gx0, gy0, res, nx, ny, slot_poses, beams, best, inlier, share,
+def naive_insert(od, oh, os_, rows, src, fade_pow, now, grid, slot_poses, beams, best, inlier, share,
                  bufs):
     """Write the readings of scored pose ``src[q]`` into grid ``rows[q]``."""
     for q in range(rows.shape[0]):
         g = rows[q]
         write_dense(src[q], od[g], oh[g], os_[g], fade_pow, now, slot_poses, beams, best, inlier, share,
-                    gx0, gy0, res, nx, ny, bufs)
+                    grid, bufs)
 
 
 class NaiveMap:
@@ -71,7 +71,7 @@ class NaiveMap:
         self._share = share_array(self.model, m, beams)
         if len(beams):
             naive_evaluate(self.od, self.oh, self.os, grid_of, self.prior, self.fade_pow, np.int32(self.now + 1),
-                           geo.x0, geo.y0, geo.resolution, geo.nx, geo.ny,
+                           geo.kernel_grid(),
                            np.ascontiguousarray(slot_poses, np.float64), np.ascontiguousarray(beams, np.float64),
                            self.model, max_trace_cells(beams, self.model, geo.resolution), loglik, best, inlier,
                            self._share)
@@ -90,8 +90,8 @@ class NaiveMap:
             rows, src = np.arange(len(idx), dtype=np.int64), idx
             idx = rows
         if len(beams):
-            naive_insert(self.od, self.oh, self.os, rows, src, self.fade_pow, np.int32(self.now), geo.x0, geo.y0,
-                         geo.resolution, geo.nx, geo.ny, np.ascontiguousarray(slot_poses, np.float64),
+            naive_insert(self.od, self.oh, self.os, rows, src, self.fade_pow, np.int32(self.now), geo.kernel_grid(),
+                         np.ascontiguousarray(slot_poses, np.float64),
                          np.ascontiguousarray(beams, np.float64), np.ascontiguousarray(best, np.int8),
                          np.ascontiguousarray(inlier, np.float32), self._share,
                          write_buffers(max_trace_cells(beams, self.model, geo.resolution)))
