@@ -58,13 +58,16 @@ def command(logs, particles, resolution, prior, sets, seed, output, quiet, jobs,
 
     params = params_from_flat({**single_params(grid), "seed": seed})
     check_output_dir(output)
-    if not quiet and logs[0].is_file():
+
+    def compiling() -> None:
         from fastmap_cli.jit_notice import SLAM_KERNELS, notice
 
         notice("slam", SLAM_KERNELS, "30")
+
     with writing(output):
         metrics = run_slam(logs[0], params, output, progress=None if quiet else _progress_line(),
-                           warn=lambda line: click.echo(f"\nslam: {line}", err=True))
+                           warn=lambda line: click.echo(f"\nslam: {line}", err=True),
+                           before_compile=None if quiet else compiling)
     if not quiet:
         _summary(metrics, output)
 

@@ -27,11 +27,12 @@ from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 
 
 def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int, float], None] | None = None,
-             warn: Callable[[str], None] | None = None) -> dict:
+             warn: Callable[[str], None] | None = None, before_compile: Callable[[], None] | None = None) -> dict:
     """Run DP-SLAM on a raw log; write OUTDIR/result.mcap, map.png, metrics.json; return the metrics.
 
     ``progress(done, total, mean seconds per iteration)`` after every iteration; ``warn(line)``
-    once if the filter diverges (``divergence``).
+    once if the filter diverges (``divergence``); ``before_compile()`` once the inputs are
+    read and checked, just before the kernels are loaded or compiled (the first-run notice).
     """
     params.validate()
     outdir = Path(outdir)
@@ -39,7 +40,8 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
         raise UserError(outdir, "output exists and is not a directory")
     job = load_job(log_path, params)
     outdir.mkdir(parents=True, exist_ok=True)
-
+    if before_compile is not None:
+        before_compile()
     jit_s = warm_up()
     settle_memory()
     loop = Loop(job, params, progress, warn)
