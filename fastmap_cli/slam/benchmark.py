@@ -46,16 +46,15 @@ def _cells_traced(its, params, geo, start) -> np.ndarray:
         n = 0
         for b in it.beams:
             tau = it.taus[int(b[ob.B_SLOT])]
-            p = integrate_pose(pose, it.velocity, tau * (it.t1 - it.t0))
+            p = integrate_pose(pose, it.motion, tau * (it.t1 - it.t0))
             c, s = math.cos(p[2]), math.sin(p[2])
             ox, oy = p[0] + c * b[ob.B_MX] - s * b[ob.B_MY], p[1] + s * b[ob.B_MX] + c * b[ob.B_MY]
-            length = (b[ob.B_RANGE] + params.model.k_sigma * math.sqrt(b[ob.B_SIGMA] ** 2 + geo.resolution ** 2 / 12)
-                      + geo.resolution)
+            length = ob.trace_length(b[ob.B_RANGE], b[ob.B_SIGMA], params.model.k_sigma, geo.resolution)
             for k in range(int(b[ob.B_LINES])):
                 ang = ob.fan_angle(p[2] + b[ob.B_YAW], b[ob.B_HALF], int(b[ob.B_LINES]), k)
                 n += len(trace(ox, oy, ang, length, geo.origin, geo.resolution, geo.shape)[0])
         out.append(n)
-        pose = integrate_pose(pose, it.velocity, it.t1 - it.t0)
+        pose = integrate_pose(pose, it.motion, it.t1 - it.t0)
     return np.asarray(out, np.float64)
 
 

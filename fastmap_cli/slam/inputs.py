@@ -49,10 +49,6 @@ class Iteration:
     taus: np.ndarray          # (S,) time fractions of the pose slots
     beams: np.ndarray         # (B, BEAM_FIELDS)
 
-    @property
-    def velocity(self) -> np.ndarray:
-        return self.motion
-
 
 @dataclass
 class LogData:
