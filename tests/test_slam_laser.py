@@ -139,6 +139,44 @@ def test_beam_rows_skip_no_return_and_subsample():
         laser.scan_rows(r, angles, np.zeros(3), 8.183, LaserParams(beam_step=0))
 
 
+def test_no_returns_become_free_lines_only_when_asked():
+    angles = np.radians(np.arange(-90, 91, 1.0))
+    r = np.full(181, 2.0)
+    r[[10, 20, 21]] = [8.183, 9.0, 8.183]   # 21 is not on the beam step
+    mount = np.array([0.1, 0.0, 0.0])
+    off = laser.scan_rows(r, angles, mount, 8.183, LaserParams(beam_step=5))
+    on = laser.scan_rows(r, angles, mount, 8.183, LaserParams(beam_step=5, no_return_range=7.95))
+    np.testing.assert_array_equal(on[:len(off)], off)        # the hits unchanged, first
+    free = on[len(off):]
+    assert len(free) == 2 and np.all(free[:, ob.B_KIND] == ob.KIND_FREE)
+    assert np.allclose(free[:, ob.B_YAW], angles[[10, 20]]) and np.allclose(free[:, ob.B_RANGE], 7.95)
+    assert laser.no_return_beams(r[None], 8.183, LaserParams(beam_step=5)).sum() == 0
+
+
+def test_a_no_return_line_is_free_space_and_scores_the_chance_of_passing():
+    """Written: distance through every cell of the line, no stop anywhere. Scored: a
+    no-return through a wall (here a prior one) is less likely than one along the free
+    space that no-returns mapped."""
+    from fastmap_cli.slam.sharedmap.reference import NaiveMap
+    geo = GridGeometry(0.0, 0.0, 0.05, 60, 40)
+    prior_d = np.zeros(geo.n_cells, np.float32)
+    prior_h = np.zeros((geo.ny, geo.nx), np.float32)
+    prior_h[10:31, 30] = 7.0                                # a wall at x = 1.5 m, y = 0.5 .. 1.55 m
+    m = NaiveMap(1, geo, ob.model_vector(0.3, 1.0 / 3.0, robust=False), prior_d=prior_d, prior_h=prior_h.ravel())
+    free = ob.beam_rows(1, kind=ob.KIND_FREE, rng=2.0, free_w=1.0, eps=0.1)
+    along = np.array([[[0.2, 1.925, 0.0]]])                # the middle of cell row 38
+    for _ in range(10):
+        _, best, inlier = m.evaluate(along, free)
+        m.commit(np.zeros(1, np.int64), along, free, best, inlier)
+    d, h, _ = (a.reshape(geo.ny, geo.nx) for a in m.observed(0))
+    assert np.all(h == 0) and np.all(d[38, 5:43] > 0) and np.all(d[38, 45:] == 0) and np.all(d[:38] == 0)
+    through_wall = np.array([[[0.2, 1.0, 0.0]]])
+    l_wall, _, _ = m.evaluate(through_wall, free)
+    l_free, _, _ = m.evaluate(along, free)
+    assert l_wall[0] < l_free[0] - 1.0
+    assert l_wall[0] >= np.log(0.1) - 1e-12                  # a spurious no-return: never below eps
+
+
 def test_endpoints_are_projected_from_the_pose():
     angles = np.array([-math.pi / 2, 0.0, math.pi / 2])
     ranges = np.array([[1.0, 2.0, 8.183]])

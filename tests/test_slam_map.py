@@ -14,7 +14,7 @@ from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 from fastmap_cli.slam.sharedmap.reference import NaiveMap
 
 
-def random_beams(rng, n_beams, n_slots):
+def random_beams(rng, n_beams, n_slots, free=False):
     cols = {k: [] for k in ("kind", "slot", "mount", "rng", "sigma", "half", "lines", "free_w")}
     for _ in range(n_beams):
         fan = rng.random() < 0.5
@@ -29,7 +29,11 @@ def random_beams(rng, n_beams, n_slots):
         cols["free_w"].append(rng.choice([1.0, 0.5]))
     cols = {k: np.asarray(v, np.float64).reshape(n_beams, 3) if k == "mount" else np.asarray(v, np.float64)
             for k, v in cols.items()}
-    return ob.beam_rows(n_beams, **cols, stop_w=1.0, eps=0.05, uniform=0.25)
+    rows = ob.beam_rows(n_beams, **cols, stop_w=1.0, eps=0.05, uniform=0.25)
+    if free:   # some lines become no-return lines (free space only)
+        lines = rows[:, ob.B_KIND] == ob.KIND_LINE
+        rows[lines & (rng.random(n_beams) < 0.5), ob.B_KIND] = ob.KIND_FREE
+    return rows
 
 
 def random_selection(rng, n):
@@ -43,7 +47,7 @@ def random_selection(rng, n):
     return np.full(n, rng.integers(n))                      # one survivor: everything merges into the root
 
 
-def drive(maps, rng, n, iterations, geo, check=None):
+def drive(maps, rng, n, iterations, geo, check=None, free=False):
     """Feed identical random readings, poses and selections to every map; compare as we go."""
     for it in range(iterations):
         n_slots = int(rng.integers(1, 4))
@@ -51,7 +55,7 @@ def drive(maps, rng, n, iterations, geo, check=None):
         poses[..., 0] = rng.uniform(geo.x0 + 0.3, geo.x0 + geo.nx * geo.resolution - 0.3, (n, n_slots))
         poses[..., 1] = rng.uniform(geo.y0 + 0.3, geo.y0 + geo.ny * geo.resolution - 0.3, (n, n_slots))
         poses[..., 2] = rng.uniform(-np.pi, np.pi, (n, n_slots))
-        beams = random_beams(rng, int(rng.integers(0, 5)), n_slots)
+        beams = random_beams(rng, int(rng.integers(0, 5)), n_slots, free)
         results = [m.evaluate(poses, beams) for m in maps]
         for r in results[1:]:
             for a, b in zip(results[0], r):
@@ -65,8 +69,8 @@ def drive(maps, rng, n, iterations, geo, check=None):
 
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 16), iterations=st.integers(1, 40),
-       fade=st.sampled_from([1.0, 0.9]), with_prior=st.booleans())
-def test_shared_grid_equals_grid_per_particle(seed, n, iterations, fade, with_prior):
+       fade=st.sampled_from([1.0, 0.9]), with_prior=st.booleans(), free=st.booleans())
+def test_shared_grid_equals_grid_per_particle(seed, n, iterations, fade, with_prior, free):
     rng = np.random.default_rng(seed)
     geo = GridGeometry(0.0, 0.0, 0.05, 40, 32)
     model = ob.model_vector(0.1, 1.0 / 3.0, robust=bool(rng.integers(2)), share_stops=bool(rng.integers(2)))
@@ -84,7 +88,7 @@ def test_shared_grid_equals_grid_per_particle(seed, n, iterations, fade, with_pr
             for a, b in zip(shared.cell_values(j), naive.cell_values(j)):
                 assert np.array_equal(a, b)
 
-    drive([shared, naive], rng, n, iterations, geo, compare)
+    drive([shared, naive], rng, n, iterations, geo, compare, free)
 
 
 @settings(max_examples=8, deadline=None)

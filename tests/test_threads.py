@@ -74,17 +74,19 @@ def test_two_threads_keep_the_pinned_results_of_one(logs, tmp_path, threaded_cal
 
 def test_laser_candidates_and_two_levels_on_threads(logs, tmp_path, threaded_calls):
     """The laser defaults (candidates culled in passes: scored on one thread, written on
-    threads), candidates without culling (scored on threads too), and the hierarchy."""
+    threads), candidates without culling (scored on threads too), the hierarchy, and
+    no-return readings as free space."""
     p = SlamParams(particles=12, seed=3, resolution=0.1)
     no_cull = p.with_overrides(["laser.cull=0"])
     two = p.with_overrides(["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3"])
-    for name, params in (("cull", p), ("nocull", no_cull), ("two", two)):
+    free = no_cull.with_overrides(["laser.no_return_range=7.95"])   # the excerpt has 85 no-returns
+    for name, params in (("cull", p), ("nocull", no_cull), ("two", two), ("free", free)):
         before = dict(threaded_calls)
         for t in (1, 2):
             run_slam(logs["excerpt"], params, tmp_path / f"{name}{t}", threads=t)
         _same_run(tmp_path / f"{name}1", tmp_path / f"{name}2")
         assert threaded_calls["insert"] - before["insert"] >= 15, name
-        if name == "nocull":
+        if name in ("nocull", "free"):
             assert threaded_calls["evaluate"] - before["evaluate"] >= 15
 
 

@@ -179,6 +179,8 @@ class LaserParams:
     cull_passes: int = 12             # readings scored in this many interleaved passes, quick then full
     cull_window: float = 0.175        # m: the quick passes score each line only this far before its range
                                       # (DP-SLAM: 3.5 cells); 0: no quick passes
+    no_return_range: float = 0.0      # m: no-return readings are free space this far (DP-SLAM: 7.95 m of its
+                                      # 8.18 m laser), scored by the chance of passing; 0: not used
 
 
 @dataclass

@@ -2,8 +2,9 @@
 
 Each laser beam is a single line, exactly like an IR beam (``observation.KIND_LINE``).
 Readings at or beyond the no-return threshold (``calibration.laser.max_range`` unless
-``laser.max_range`` overrides it) say "nothing seen" and are not used, neither as a hit nor
-as free space (the kernels treat every line as ending in a stop). ``laser.beam_step``
+``laser.max_range`` overrides it) say "nothing seen": never a hit; with
+``laser.no_return_range`` > 0 they are free space up to that range (``KIND_FREE`` lines:
+scored by the chance of passing every cell, written without a stop), else not used. ``laser.beam_step``
 keeps every k-th beam (1 = all 181 of loop5).
 
 Iteration k of a laser log is the pair (odometry k, scan k), both at the scan's time.
@@ -126,9 +127,30 @@ def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_ran
     mounts[:, 1] = mount[1]
     mounts[:, 2] = mount[2] + np.asarray(angles, np.float64)[sel]
     rr = r[0, sel]
-    return ob.beam_rows(k, kind=ob.KIND_LINE, slot=slot, mount=mounts, rng=rr, sigma=p.sigma + p.sigma_per_m * rr,
+    rows = ob.beam_rows(k, kind=ob.KIND_LINE, slot=slot, mount=mounts, rng=rr, sigma=p.sigma + p.sigma_per_m * rr,
                         half=0.0, lines=1, free_w=p.free_weight, stop_w=p.stop_weight, eps=p.outlier,
                         uniform=p.outlier_density if p.outlier_density > 0 else 1.0 / max_range)
+    if p.no_return_range <= 0:
+        return rows
+    free = no_return_beams(r, max_range, p)[0]
+    m = int(free.sum())
+    fm = np.empty((m, 3))
+    fm[:, 0] = mount[0]
+    fm[:, 1] = mount[1]
+    fm[:, 2] = mount[2] + np.asarray(angles, np.float64)[free]
+    free_rows = ob.beam_rows(m, kind=ob.KIND_FREE, slot=slot, mount=fm, rng=p.no_return_range, lines=1,
+                             free_w=p.free_weight, eps=p.outlier)
+    return np.concatenate([rows, free_rows])
+
+
+def no_return_beams(ranges: np.ndarray, max_range: float, p: LaserParams) -> np.ndarray:
+    """Boolean mask (K, B) of the no-return readings used as free space (``laser.no_return_range``
+    > 0): every beam_step-th beam at or beyond the no-return threshold."""
+    r = np.asarray(ranges, np.float64)
+    keep = np.zeros(r.shape, bool)
+    if p.no_return_range > 0:
+        keep[:, ::p.beam_step] = True
+    return keep & np.isfinite(r) & (r >= max_range)
 
 
 def endpoints(poses: np.ndarray, ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray,

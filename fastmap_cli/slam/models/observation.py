@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 # Beam table columns (float64 array of shape (B, BEAM_FIELDS)), one row per reading.
-B_KIND = 0       # 0 = single line (IR, laser), 1 = sonar fan
+B_KIND = 0       # 0 = single line (IR, laser), 1 = sonar fan, 2 = no-return line (free space only)
 B_SLOT = 1       # index of the pose slot (time within the motion step) the reading was taken at
 B_MX = 2         # sensor mount in the robot frame: x (m)
 B_MY = 3         # y (m)
@@ -47,6 +47,7 @@ BEAM_FIELDS = 13
 
 KIND_LINE = 0
 KIND_FAN = 1
+KIND_FREE = 2    # a laser beam that saw nothing: free space up to B_RANGE, no stop (DP-SLAM's no-returns)
 
 
 def beam_rows(n: int, kind=KIND_LINE, slot=0, mount=0.0, rng=0.0, sigma=0.0, half=0.0, lines=1,
@@ -189,6 +190,21 @@ def cell_term(tau, x, s_enter, d, h, r, sigma, tweak_d, tweak_h, k_sigma):
 def reading_log_likelihood(psum, eps, uniform):
     """log of the outlier mixture for a line (or best fan line) with stop-sum ``psum``."""
     return math.log((1.0 - eps) * psum + eps * uniform)
+
+
+@njit(cache=True, inline="always")
+def close_free(tau, eps, robust, inlier_out, j, b):
+    """Finish particle j's no-return reading b whose line has optical depth ``tau``.
+
+    The beam saw nothing: its likelihood is the probability ``exp(-tau)`` that it passed
+    every cell of its line, mixed with ``eps``, the chance of a spurious no-return (glass,
+    a dark surface). Writes the reading's inlier weight (as ``inlier_weight``, so that a
+    no-return through a wall the map is sure of does not wear the wall away) to
+    ``inlier_out[j, b]``; returns the log likelihood.
+    """
+    a = (1.0 - eps) * math.exp(-tau)
+    inlier_out[j, b] = np.float32(a / (a + eps)) if robust else np.float32(1.0)
+    return math.log(a + eps)
 
 
 @njit(cache=True, inline="always")

@@ -51,6 +51,24 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now
     return psum
 
 
+@njit(cache=True, nogil=True, inline="always")
+def line_depth(n, cells, seg, vd, vh, vs, pd, ph, fade_pow, fading, now, tweak_d, tweak_h, tau_max):
+    """Optical depth of a traced line of n cells (a no-return beam's whole line); stops adding
+    past ``tau_max`` (the line is hopeless then)."""
+    tau = 0.0
+    for i in range(n):
+        x = seg[i]
+        if x <= 0.0:
+            continue
+        c = cells[i]
+        age = now - vs[c] if fading else 0
+        d, h = ob.cell_totals(pd[c], ph[c], vd[c], vh[c], age, fade_pow)
+        tau += x * ob.stop_rate(d, h, tweak_d, tweak_h)
+        if tau > tau_max:
+            break
+    return tau
+
+
 # Candidate culling (DP-SLAM's passes, ``low.c``): the running best score of every pass over
 # the candidates of one evaluate call, in ``bests`` (float64 (2 * MAX_PASSES,): quick passes,
 # then full passes), which the caller starts at -inf for each call (``new_bests``).
@@ -79,6 +97,8 @@ def quick_stage(j, vd, vh, vs, pd, ph, fade_pow, fading, now, grid, slot_poses, 
     done = 0
     for p in range(passes):
         for b in range(p, n_beams, passes):
+            if int(beams[b, ob.B_KIND]) == ob.KIND_FREE:
+                continue          # DP-SLAM's quick score ignores no-returns too
             ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
             r = beams[b, ob.B_RANGE]
             sigma = beams[b, ob.B_SIGMA]
@@ -167,6 +187,13 @@ def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, grid, slot_poses, beams
             oy = slot_poses[j, slot, 1] + sn * mx + c * my
             oyaw = pt + beams[b, ob.B_YAW]
             r = beams[b, ob.B_RANGE]
+            if int(beams[b, ob.B_KIND]) == ob.KIND_FREE:
+                n = trace_line(ox, oy, oyaw, r, gx0, gy0, res, nx, ny, cells, seg, s_in)
+                tau = line_depth(n, cells, seg, vd, vh, vs, pd, ph, fade_pow, fading, now, tweak_d, tweak_h, tau_max)
+                best_out[j, b] = 0
+                total += ob.close_free(tau, beams[b, ob.B_EPS], robust, inlier_out, j, b)
+                done += 1
+                continue
             sigma = beams[b, ob.B_SIGMA]
             n_lines = int(beams[b, ob.B_LINES])
             half = beams[b, ob.B_HALF]

@@ -109,8 +109,9 @@ def line_updates(j, b, k, slot_poses, beams, best, inlier, share, grid, cells, s
 
     Fills ``cells[:n]`` (distinct, from the sensor outwards) and their increments
     ``u_dd[:n]`` (m) and ``u_dh[:n]`` (stops). Every line is free space up to its range r;
-    the cell at r gets a stop on IR lines and on the best line of a sonar fan (thesis
-    4.4.2); everything is weighted by the reading's inlier weight. With ``share`` of shape
+    the cell at r gets a stop on IR and laser lines (not on no-return lines) and on the best
+    line of a sonar fan (thesis 4.4.2); everything is weighted by the reading's inlier
+    weight. With ``share`` of shape
     (N, B, lines) (not (1, 1, 1)) every fan line's end gets its share of the stop instead.
     """
     gx0, gy0, res, nx, ny = grid   # flat scalars for the probe loops
@@ -125,8 +126,11 @@ def line_updates(j, b, k, slot_poses, beams, best, inlier, share, grid, cells, s
     if n == 0:
         return 0
     reaches = ob.line_reaches(s_in[n - 1], seg[n - 1], r)
-    if int(beams[b, ob.B_KIND]) == ob.KIND_LINE:
+    kind = int(beams[b, ob.B_KIND])
+    if kind == ob.KIND_LINE:
         stop_line = True
+    elif kind == ob.KIND_FREE:
+        stop_line = False
     elif share.shape[2] > 1:
         stop_line = True
         stop_w = stop_w * np.float64(share[j, b, k])
