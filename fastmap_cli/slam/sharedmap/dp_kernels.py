@@ -111,8 +111,8 @@ def line_updates(j, b, k, slot_poses, beams, best, inlier, share, grid, cells, s
     ``u_dd[:n]`` (m) and ``u_dh[:n]`` (stops). Every line is free space up to its range r;
     the cell at r gets a stop on IR and laser lines (not on no-return lines) and on the best
     line of a sonar fan (thesis 4.4.2); everything is weighted by the reading's inlier
-    weight. With ``share`` of shape
-    (N, B, lines) (not (1, 1, 1)) every fan line's end gets its share of the stop instead.
+    weight. With ``share`` of shape (N, B, lines) (not (1, 1, 1)) every fan line's end gets
+    its share of the stop instead.
     """
     gx0, gy0, res, nx, ny = grid   # flat scalars for the probe loops
     ox, oy, oyaw = ob.beam_origin(slot_poses, j, beams, b)
