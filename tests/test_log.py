@@ -211,3 +211,71 @@ def _chunk_offsets(path):
 
     with open(path, "rb") as f:
         return [c.chunk_start_offset for c in SeekingReader(f).get_summary().chunk_indexes]
+
+
+def _mutations(msg):
+    """Copies of a decoded message with one field deleted, retyped or out of range, or one key added."""
+    import copy
+
+    odd = ["x", None, True, False, -1, -0.5, 0, 2.0, 2.5, 1024, 1e12, [], [1.0, "a"], [True], {}, {"a": 1}]
+
+    def paths(v, at=()):
+        yield at
+        if isinstance(v, dict):
+            for k, sub in v.items():
+                yield from paths(sub, at + (k,))
+        elif isinstance(v, list) and v:
+            yield from paths(v[0], at + (0,))
+            yield from paths(v[-1], at + (len(v) - 1,))
+
+    for at in list(paths(msg)):
+        if not at:
+            continue
+        for value in odd + ["delete"]:
+            m = copy.deepcopy(msg)
+            parent = m
+            for k in at[:-1]:
+                parent = parent[k]
+            if value == "delete":
+                del parent[at[-1]]
+            else:
+                parent[at[-1]] = value
+            yield m
+    for at in list(paths(msg)):
+        m = copy.deepcopy(msg)
+        node = m
+        for k in at:
+            node = node[k]
+        if isinstance(node, dict):
+            node["extra"] = 1.0
+            yield m
+
+
+def test_quick_schema_check_accepts_only_what_jsonschema_accepts():
+    from fastmap_cli.log import foxglove as fx
+    from fastmap_cli.log.validate import problem, quick_check
+
+    samples = [(SCHEMA_FOR_TOPIC[topic], m) for topic, _, m in raw_messages(4)]
+    samples.append(("foxglove.LaserScan", fx.laser_scan(5, "laser", [0.5, 1, 2.25], -1.5, 1.5, [0, 1, 2])))
+    samples.append(("fastmap.Pose2D", {"t": 1.5, "x": -1, "y": 2.0, "theta": 0.25}))
+    samples.append(("foxglove.PosesInFrame", fx.poses_in_frame(7, [0.0, 1.0], [2.0, 3.0], [0.1, -0.2])))
+    rejected = 0
+    for name, msg in samples:
+        quick = quick_check(name)
+        assert quick is not None and quick(msg), name   # valid messages never reach jsonschema
+        for m in _mutations(msg):
+            valid = not list(_validator_of(name).iter_errors(m))
+            if quick(m):
+                assert valid, (name, m)
+            rejected += not valid
+            assert (problem(name, m) is None) == valid, (name, m)
+    assert rejected > 100
+
+
+def _validator_of(name):
+    import jsonschema
+
+    from fastmap_cli.log import load_schema
+
+    schema = load_schema(name)
+    return jsonschema.validators.validator_for(schema)(schema)
