@@ -38,8 +38,10 @@ def test_tracked_map_is_the_particles_occupancy_after_every_update(fade):
         j = k % 4  # another particle each time, as when the best particle changes
         idx, values, whole = tracker.update(m, j, whole=(k == 7))
         want = oc.particle_occupancy(m, j)
-        np.testing.assert_array_equal(tracker.shown, want)
+        assert tracker.shown.tobytes() == want.tobytes()   # bit for bit, NaN included
         assert (whole is not None) == (k == 7 or k == 0 or fade < 1)
+        if whole is not None:
+            assert whole.tobytes() == want.tobytes() and whole is not tracker.shown
         np.testing.assert_array_equal(values, want.reshape(-1)[idx])
         sizes.append(len(idx))
     assert 0 < max(sizes[1:]) < geo.n_cells  # changed cells only, never the whole grid

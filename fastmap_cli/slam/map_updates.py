@@ -7,6 +7,10 @@ and compares the stored values (d, h) with the previous iteration's: only cells 
 stored values differ can have a different occupancy, so only those go through
 ``sharedmap.dpmap.totals`` and ``occupancy.occupancy``. With fading (``map.fade`` < 1) every
 cell's value changes with its age, and the whole map is computed as before.
+
+Without fading a cell's occupancy is a function of its stored (d, h) and the prior alone,
+computed cell by cell, so the tracked map after an update is the particle's occupancy
+bit for bit: a whole map asked for (``/slam/map``) is a copy of it, not computed again.
 """
 
 from __future__ import annotations
@@ -29,13 +33,12 @@ class MapTracker:
         """Bring the map up to particle j's: (changed flat indices, their occupancy, the whole
         occupancy (ny, nx) when ``whole`` or when it had to be computed anyway, else None)."""
         fading = not np.all(dpmap.fade_pow == 1.0)
-        if whole or fading or self.stored is None:
-            d, h, s = dpmap.observed(j)
+        d, h, s = dpmap.observed(j)
+        if fading or self.stored is None:
             occ = oc.occupancy(*dm.totals(d, h, s, dpmap.prior, dpmap.fade_pow, dpmap.now),
                                dpmap.geo.resolution, dpmap.geo.shape)
             idx = fx.changed_cells(self.shown, occ)
         else:
-            d, h, s = dpmap.observed(j)
             d0, h0 = self.stored[:2]
             idx = np.flatnonzero((d != d0) | (h != h0))  # without fading the stamps do not matter
             prior = (dpmap.prior[0][idx], dpmap.prior[1][idx])
@@ -48,4 +51,6 @@ class MapTracker:
         flat = self.shown.reshape(-1)
         values = (occ.reshape(-1)[idx] if occ is not None else sub[keep]).astype(np.float32)
         flat[idx] = values
+        if whole and occ is None:
+            occ = self.shown.copy()
         return idx, values, occ
