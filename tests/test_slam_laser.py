@@ -184,6 +184,31 @@ def test_consistency_prefers_the_true_trajectory():
     assert scores[-1] < scores[0] - 0.1
 
 
+def test_shifted_scores_are_the_one_shift_at_a_time_scores():
+    """The closure search's scores of all shifts at once equal, bit for bit, scoring each
+    shifted copy of the points on its own (as the search once did)."""
+    rng = np.random.default_rng(11)
+    geo = GridGeometry(-1.0, 0.5, 0.05, 60, 40)
+    mask = rng.random(geo.shape) < 0.15
+    near = cs._near_mask(mask)
+    pts = np.stack([rng.uniform(-1.2, 2.2, 300), rng.uniform(0.3, 2.7, 300)], axis=1)   # some outside the grid
+    c = pts.mean(axis=0)
+    rel = pts - c
+    xs = np.arange(-0.5, 0.5 + 1e-9, 0.1)
+    ys = 0.013 + np.arange(-0.3, 0.3 + 1e-9, 0.025)
+    ths = np.radians(np.arange(-6.0, 6.0 + 1e-9, 1.5))
+    got = cs.shifted_scores(near, geo, c, rel, xs, ys, ths)
+    assert got.shape == (len(ths), len(xs), len(ys))
+    for a, dth in enumerate(ths):
+        cs_, sn = np.cos(dth), np.sin(dth)
+        for i, dx in enumerate(xs):
+            for k, dy in enumerate(ys):
+                q = np.stack([c[0] + dx + cs_ * rel[:, 0] - sn * rel[:, 1],
+                              c[1] + dy + sn * rel[:, 0] + cs_ * rel[:, 1]], 1)
+                assert got[a, i, k] == cs._lookup(near, geo, q).mean()
+    assert 0.0 < got.min() < got.max() < 1.0
+
+
 def _box_ranges(pose, angles, x0, y0, x1, y1):
     """Ranges (m) from pose to the walls of the box [x0, x1] x [y0, y1] (the pose inside it)."""
     a = pose[2] + angles

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from fastmap_cli.slam.sharedmap import occupancy
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
@@ -89,31 +90,64 @@ def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_
     c = pts.mean(axis=0)
     rel = pts - c
 
-    def score(dx, dy, dth):
-        cs_, sn = np.cos(dth), np.sin(dth)
-        q = np.stack([c[0] + dx + cs_ * rel[:, 0] - sn * rel[:, 1], c[1] + dy + sn * rel[:, 0] + cs_ * rel[:, 1]], 1)
-        return _lookup(near, geo, q).mean()
-
     def search(best, xs, ys, ths):
-        for dth in ths:
-            for dx in xs:
-                for dy in ys:
-                    s = score(dx, dy, dth)
+        scores = shifted_scores(near, geo, c, rel, xs, ys, ths)
+        for a, dth in enumerate(ths):
+            for i, dx in enumerate(xs):
+                for k, dy in enumerate(ys):
+                    s = scores[a, i, k]
                     # ties keep the smaller shift
                     tie = abs(s - best[0]) <= 1e-12 and math.hypot(dx, dy) < math.hypot(best[1], best[2])
                     if s > best[0] + 1e-12 or tie:
                         best = (s, dx, dy, dth)
         return best
 
+    zero = np.zeros(1)
+    at_zero = shifted_scores(near, geo, c, rel, zero, zero, zero)[0, 0, 0]
     coarse = 2 * geo.resolution
     shifts = np.arange(-search_m, search_m + 1e-9, coarse)
-    best = search((score(0.0, 0.0, 0.0), 0.0, 0.0, 0.0), shifts, shifts,
+    best = search((at_zero, 0.0, 0.0, 0.0), shifts, shifts,
                   np.radians(np.arange(-search_deg, search_deg + 1e-9, 1.0)))
     fine = np.arange(-coarse, coarse + 1e-9, geo.resolution / 2)
     best = search(best, best[1] + fine, best[2] + fine, best[3] + np.radians(np.arange(-1.0, 1.0 + 1e-9, 0.25)))
-    return {"closure_score": score(0.0, 0.0, 0.0), "closure_best_score": best[0],
+    return {"closure_score": at_zero, "closure_best_score": best[0],
             "closure_offset_m": float(math.hypot(best[1], best[2])), "closure_offset_deg": float(math.degrees(best[3])),
             "closure_first_pass": [int(first[0]), int(first[-1])], "closure_last_pass": [int(last[0]), int(last[-1])]}
+
+
+def shifted_scores(near: np.ndarray, geo: GridGeometry, c: np.ndarray, rel: np.ndarray, xs: np.ndarray,
+                   ys: np.ndarray, ths: np.ndarray) -> np.ndarray:
+    """(T, X, Y) float64: the fraction of the points c + rel (rel (M, 2) m about c (2,) m),
+    turned by ths[t] (rad) about c and moved by (xs[i], ys[k]) (m), that fall on a True cell
+    of ``near`` ((ny + 2, nx + 2), ``_near_mask``). Every point's cell comes from the same
+    float operations, in the same order, as ``_lookup`` of one shifted copy at a time.
+    """
+    xs, ys = np.asarray(xs, np.float64), np.asarray(ys, np.float64)
+    counts = np.zeros((len(ths), len(xs), len(ys)), np.int64)
+    for a, dth in enumerate(ths):
+        cs_, sn = np.cos(dth), np.sin(dth)
+        qx = (c[0] + xs)[:, None] + cs_ * rel[:, 0] - sn * rel[:, 1]
+        qy = (c[1] + ys)[:, None] + sn * rel[:, 0] + cs_ * rel[:, 1]
+        ix = np.floor((qx - geo.x0) / geo.resolution).astype(np.int64) + 1
+        iy = np.floor((qy - geo.y0) / geo.resolution).astype(np.int64) + 1
+        _count_hits(near, ix, iy, counts[a])
+    return counts / len(rel)
+
+
+@njit(cache=True, nogil=True)
+def _count_hits(near, ix, iy, out):
+    """out[i, k] = how many points j have near[iy[k, j], ix[i, j]] (cells outside near miss).
+    near (H, W) bool; ix (X, M), iy (Y, M) int64 cells; out (X, Y) int64."""
+    h, w = near.shape
+    m = ix.shape[1]
+    for i in range(ix.shape[0]):
+        for k in range(iy.shape[0]):
+            n = 0
+            for j in range(m):
+                x, y = ix[i, j], iy[k, j]
+                if 0 <= x < w and 0 <= y < h and near[y, x]:
+                    n += 1
+            out[i, k] = n
 
 
 def _near_mask(mask: np.ndarray) -> np.ndarray:
