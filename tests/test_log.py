@@ -279,3 +279,26 @@ def _validator_of(name):
 
     schema = load_schema(name)
     return jsonschema.validators.validator_for(schema)(schema)
+
+
+def test_dumps_copies_base64_text_to_the_same_bytes_as_json():
+    import json
+
+    import numpy as np
+
+    from fastmap_cli.log import foxglove as fx
+    from fastmap_cli.log.writer import Base64Text, dumps
+
+    occ = np.random.default_rng(2).random((30, 41)).astype(np.float32)
+    occ[3:7, 5] = np.nan
+    grid = fx.grid_message(123_456_789_012, occ, (-1.25, 3.5), 0.05)
+    update = fx.grid_update_message(5, 7, np.array([3, 9, 1000]), occ.reshape(-1)[[3, 9, 1000]], occ.shape,
+                                    (0.0, -2.0), 0.05)
+    odd = {"é ключ": fx.base64_text(b"\x00\xff" * 9), "n": [1, 2.5, -0.0, None, True], "s": 'q"\\\n\u2603'}
+    for msg in (grid, update, odd):
+        assert any(type(v) is Base64Text for v in msg.values())
+        assert dumps(msg) == json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+        assert json.loads(dumps(msg)) == msg
+    assert fx.grid_from_message(json.loads(dumps(grid)))[0].tobytes() == occ.tobytes()
+    with pytest.raises(ValueError):
+        dumps({"data": fx.base64_text(b"abc"), "x": float("nan")})

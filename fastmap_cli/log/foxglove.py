@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from fastmap_cli.log.writer import base64_text
+
 FLOAT32 = 7
 
 
@@ -80,7 +82,7 @@ def grid_message(t_ns: int, occupancy: np.ndarray, origin: tuple[float, float], 
         "row_stride": int(nx * 4),
         "cell_stride": 4,
         "fields": [{"name": "occupancy", "offset": 0, "type": FLOAT32}],
-        "data": base64.b64encode(occ.tobytes()).decode("ascii"),
+        "data": base64_text(occ.tobytes()),
     }
 
 
@@ -129,8 +131,8 @@ def grid_update_message(t_ns: int, iteration: int, indices: np.ndarray, values: 
         "timestamp": timestamp(t_ns), "frame_id": frame_id, "iteration": int(iteration),
         "column_count": int(nx), "row_count": int(ny), "cell_size": float(resolution),
         "origin": {"x": float(origin[0]), "y": float(origin[1])},
-        "indices": base64.b64encode(np.ascontiguousarray(indices, dtype="<i4").tobytes()).decode("ascii"),
-        "values": base64.b64encode(np.ascontiguousarray(values, dtype="<f4").tobytes()).decode("ascii"),
+        "indices": base64_text(np.ascontiguousarray(indices, dtype="<i4").tobytes()),
+        "values": base64_text(np.ascontiguousarray(values, dtype="<f4").tobytes()),
     }
 
 

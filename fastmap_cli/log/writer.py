@@ -7,6 +7,7 @@ background thread then fsyncs it (against power loss) without stalling the calle
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import threading
@@ -25,9 +26,34 @@ def seconds_to_ns(t_s: float) -> int:
     return int(round(t_s * 1e9))
 
 
+class Base64Text(str):
+    """Base64 text (``base64_text``): only ``A-Z a-z 0-9 + / =``, which JSON writes as they are."""
+
+    __slots__ = ()
+
+
+def base64_text(raw: bytes) -> Base64Text:
+    """``raw`` in base64, marked so that ``dumps`` copies it instead of escaping it char by char."""
+    return Base64Text(base64.b64encode(raw).decode("ascii"))
+
+
+def _encode(value) -> str:
+    return json.dumps(value, separators=(",", ":"), allow_nan=False)
+
+
 def dumps(message: dict) -> bytes:
-    """The JSON encoding used for every message: compact, keys in insertion order."""
-    return json.dumps(message, separators=(",", ":"), allow_nan=False).encode()
+    """The JSON encoding used for every message: compact, keys in insertion order.
+
+    A message with top-level ``Base64Text`` values (a grid's 2.5 MB of cells) is written key
+    by key, those values copied between quotes: the same bytes as json.dumps, which escapes
+    a string character by character (about 8 ms for a loop5 grid).
+    """
+    if type(message) is dict and any(type(v) is Base64Text for v in message.values()) \
+            and all(type(k) is str for k in message):
+        body = ",".join(_encode(k) + ":" + ('"' + v + '"' if type(v) is Base64Text else _encode(v))
+                        for k, v in message.items())
+        return ("{" + body + "}").encode()
+    return _encode(message).encode()
 
 
 class LogWriter:
