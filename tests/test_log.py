@@ -302,3 +302,31 @@ def test_dumps_copies_base64_text_to_the_same_bytes_as_json():
     assert fx.grid_from_message(json.loads(dumps(grid)))[0].tobytes() == occ.tobytes()
     with pytest.raises(ValueError):
         dumps({"data": fx.base64_text(b"abc"), "x": float("nan")})
+
+
+def test_poses_in_frame_json_is_the_dumps_of_poses_in_frame():
+    import numpy as np
+
+    from fastmap_cli.log import foxglove as fx
+    from fastmap_cli.log.writer import dumps
+
+    rng = np.random.default_rng(4)
+    xs = np.concatenate([rng.normal(0, 5, 40), [0.0, -0.0, 1e-300, 1e16, -3e-7, 123456789.125]])
+    ys = rng.normal(0, 1e3, len(xs))
+    ths = np.concatenate([rng.uniform(-7, 7, len(xs) - 3), [0.0, -0.0, np.pi]])
+    for t_ns, sl in ((0, slice(0, 0)), (1_700_000_000_123_456_789, slice(None)), (5, slice(3, 4))):
+        for frame in ("map", 'o"dd\u00e9'):
+            want = dumps(fx.poses_in_frame(t_ns, xs[sl], ys[sl], ths[sl], frame))
+            assert fx.poses_in_frame_json(t_ns, xs[sl], ys[sl], ths[sl], frame) == want
+    assert fx.poses_in_frame_json(3, [1, 2], np.array([0.5, 1.5], np.float32), [0, 1]) == \
+        dumps(fx.poses_in_frame(3, [1, 2], np.array([0.5, 1.5], np.float32), [0, 1]))
+    with pytest.raises(ValueError):
+        fx.poses_in_frame_json(3, [1.0, float("nan")], [0.0, 0.0], [0.0, 0.0])
+
+
+def test_write_encoded_validates_when_asked(tmp_path):
+    import jsonschema
+
+    with pytest.raises(jsonschema.ValidationError):
+        with LogWriter(tmp_path / "e.mcap", validate=True) as w:
+            w.write_encoded("/slam/particles", 1, b'{"timestamp":{"sec":0,"nsec":1},"frame_id":"map","poses":[1]}')

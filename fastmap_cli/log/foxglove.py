@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from fastmap_cli.log.writer import base64_text
+from fastmap_cli.log.writer import base64_text, dumps
 
 FLOAT32 = 7
 
@@ -60,6 +60,21 @@ def poses_in_frame(t_ns: int, xs, ys, thetas, frame_id: str = "map") -> dict:
         "poses": [pose(x, y, th) for x, y, th in
                   zip(np.asarray(xs).tolist(), np.asarray(ys).tolist(), np.asarray(thetas).tolist())],
     }
+
+
+def poses_in_frame_json(t_ns: int, xs, ys, thetas, frame_id: str = "map") -> bytes:
+    """``log.writer.dumps(poses_in_frame(...))``, the same bytes, without the dicts: a pose's
+    text from the reprs of its floats, as json writes them (/slam/particles, every iteration)."""
+    xs, ys, ths = (np.asarray(a, np.float64).reshape(-1) for a in (xs, ys, thetas))
+    if not (np.isfinite(xs).all() and np.isfinite(ys).all() and np.isfinite(ths).all()):
+        return dumps(poses_in_frame(t_ns, xs, ys, ths, frame_id))   # raises as json does
+    head = dumps({"timestamp": timestamp(t_ns), "frame_id": frame_id, "poses": []})
+    sin, cos = math.sin, math.cos
+    body = ",".join(
+        f'{{"position":{{"x":{x!r},"y":{y!r},"z":0.0}},'
+        f'"orientation":{{"x":0.0,"y":0.0,"z":{sin(0.5 * th)!r},"w":{cos(0.5 * th)!r}}}}}'
+        for x, y, th in zip(xs.tolist(), ys.tolist(), ths.tolist()))
+    return head[:-2] + body.encode() + b"]}"
 
 
 def poses_from_message(msg: dict) -> np.ndarray:

@@ -117,14 +117,23 @@ class LogWriter:
 
     def write(self, topic: str, log_time_ns: int, message: dict, *, schema: str | None = None) -> None:
         """Append ``message`` on ``topic`` at ``log_time_ns`` (integer nanoseconds)."""
-        channel_id = self._channel(topic, schema)
         if self._validate:
             validate_message(schema or schema_for_topic(topic), message)
+        self._append(topic, log_time_ns, dumps(message), schema)
+
+    def write_encoded(self, topic: str, log_time_ns: int, data: bytes, *, schema: str | None = None) -> None:
+        """Append a message already encoded as ``dumps`` encodes it (e.g. ``foxglove.poses_in_frame_json``)."""
+        if self._validate:
+            validate_message(schema or schema_for_topic(topic), json.loads(data))
+        self._append(topic, log_time_ns, data, schema)
+
+    def _append(self, topic: str, log_time_ns: int, data: bytes, schema: str | None) -> None:
+        channel_id = self._channel(topic, schema)
         seq = self._sequence[topic]
         self._sequence[topic] = seq + 1
         t = int(log_time_ns)
         self._writer.add_message(
-            channel_id=channel_id, log_time=t, data=dumps(message), publish_time=t, sequence=seq
+            channel_id=channel_id, log_time=t, data=data, publish_time=t, sequence=seq
         )
         if time.monotonic() - self._last_flush >= self._flush_interval_s:
             self.flush()

@@ -88,7 +88,7 @@ class ResultWriter:
         poses = pf.poses
         if len(poses) > params.output.particle_poses:
             poses = poses[np.sort(self.sub.choice(len(poses), params.output.particle_poses, replace=False))]
-        w.write("/slam/particles", t_ns, fx.poses_in_frame(t_ns, poses[:, 0], poses[:, 1], poses[:, 2]))
+        w.write_encoded("/slam/particles", t_ns, fx.poses_in_frame_json(t_ns, poses[:, 0], poses[:, 1], poses[:, 2]))
         row = {"iteration": k, "t": float(self.job.times[k]), "ess": st.ess, "distinct_parents": st.distinct_parents,
                "seconds": st.seconds, "n_particles": pf.n, "tree_nodes": dpmap.tree_nodes,
                "grid_entries": dpmap.grid_entries, "resampled": st.resampled,
@@ -107,7 +107,8 @@ class ResultWriter:
     def trajectory(self, lineage: np.ndarray) -> None:
         """/slam/trajectory at the end: the chosen particle's whole path, (K, 3) one pose per iteration."""
         t_end = int(round(float(self.job.times[-1]) * 1e9))
-        self.w.write("/slam/trajectory", t_end, fx.poses_in_frame(t_end, lineage[:, 0], lineage[:, 1], lineage[:, 2]))
+        self.w.write_encoded("/slam/trajectory", t_end,
+                             fx.poses_in_frame_json(t_end, lineage[:, 0], lineage[:, 1], lineage[:, 2]))
 
     def final_maps(self, pf, dpmap):
         """Write the best particle's /slam/map and the top distinct maps; return (best, its occupancy)."""
