@@ -15,7 +15,7 @@ from typing import Callable
 import numpy as np
 
 from fastmap_cli.errors import UserError
-from fastmap_cli.slam import outputs
+from fastmap_cli.slam import consistency, outputs
 from fastmap_cli.slam.filters import hierarchy
 from fastmap_cli.slam.filters.divergence import DivergenceGuard
 from fastmap_cli.slam.filters.particle import ParticleFilter
@@ -174,4 +174,6 @@ def warm_up(threads: int = 1) -> float:
         for _ in range(3):
             f.step(it)
     m.cell_values(0)
+    one = np.zeros(1)
+    consistency.shifted_scores(np.zeros((10, 10), bool), geo, np.zeros(2), np.zeros((1, 2)), one, one, one)
     return time.perf_counter() - t
