@@ -211,3 +211,122 @@ def _chunk_offsets(path):
 
     with open(path, "rb") as f:
         return [c.chunk_start_offset for c in SeekingReader(f).get_summary().chunk_indexes]
+
+
+def _mutations(msg):
+    """Copies of a decoded message with one field deleted, retyped or out of range, or one key added."""
+    import copy
+
+    odd = ["x", None, True, False, -1, -0.5, 0, 2.0, 2.5, 1024, 1e12, [], [1.0, "a"], [True], {}, {"a": 1}]
+
+    def paths(v, at=()):
+        yield at
+        if isinstance(v, dict):
+            for k, sub in v.items():
+                yield from paths(sub, at + (k,))
+        elif isinstance(v, list) and v:
+            yield from paths(v[0], at + (0,))
+            yield from paths(v[-1], at + (len(v) - 1,))
+
+    for at in list(paths(msg)):
+        if not at:
+            continue
+        for value in odd + ["delete"]:
+            m = copy.deepcopy(msg)
+            parent = m
+            for k in at[:-1]:
+                parent = parent[k]
+            if value == "delete":
+                del parent[at[-1]]
+            else:
+                parent[at[-1]] = value
+            yield m
+    for at in list(paths(msg)):
+        m = copy.deepcopy(msg)
+        node = m
+        for k in at:
+            node = node[k]
+        if isinstance(node, dict):
+            node["extra"] = 1.0
+            yield m
+
+
+def test_quick_schema_check_accepts_only_what_jsonschema_accepts():
+    from fastmap_cli.log import foxglove as fx
+    from fastmap_cli.log.validate import problem, quick_check
+
+    samples = [(SCHEMA_FOR_TOPIC[topic], m) for topic, _, m in raw_messages(4)]
+    samples.append(("foxglove.LaserScan", fx.laser_scan(5, "laser", [0.5, 1, 2.25], -1.5, 1.5, [0, 1, 2])))
+    samples.append(("fastmap.Pose2D", {"t": 1.5, "x": -1, "y": 2.0, "theta": 0.25}))
+    samples.append(("foxglove.PosesInFrame", fx.poses_in_frame(7, [0.0, 1.0], [2.0, 3.0], [0.1, -0.2])))
+    rejected = 0
+    for name, msg in samples:
+        quick = quick_check(name)
+        assert quick is not None and quick(msg), name   # valid messages never reach jsonschema
+        for m in _mutations(msg):
+            valid = not list(_validator_of(name).iter_errors(m))
+            if quick(m):
+                assert valid, (name, m)
+            rejected += not valid
+            assert (problem(name, m) is None) == valid, (name, m)
+    assert rejected > 100
+
+
+def _validator_of(name):
+    import jsonschema
+
+    from fastmap_cli.log import load_schema
+
+    schema = load_schema(name)
+    return jsonschema.validators.validator_for(schema)(schema)
+
+
+def test_dumps_copies_base64_text_to_the_same_bytes_as_json():
+    import json
+
+    import numpy as np
+
+    from fastmap_cli.log import foxglove as fx
+    from fastmap_cli.log.writer import Base64Text, dumps
+
+    occ = np.random.default_rng(2).random((30, 41)).astype(np.float32)
+    occ[3:7, 5] = np.nan
+    grid = fx.grid_message(123_456_789_012, occ, (-1.25, 3.5), 0.05)
+    update = fx.grid_update_message(5, 7, np.array([3, 9, 1000]), occ.reshape(-1)[[3, 9, 1000]], occ.shape,
+                                    (0.0, -2.0), 0.05)
+    odd = {"é ключ": fx.base64_text(b"\x00\xff" * 9), "n": [1, 2.5, -0.0, None, True], "s": 'q"\\\n\u2603'}
+    for msg in (grid, update, odd):
+        assert any(type(v) is Base64Text for v in msg.values())
+        assert dumps(msg) == json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+        assert json.loads(dumps(msg)) == msg
+    assert fx.grid_from_message(json.loads(dumps(grid)))[0].tobytes() == occ.tobytes()
+    with pytest.raises(ValueError):
+        dumps({"data": fx.base64_text(b"abc"), "x": float("nan")})
+
+
+def test_poses_in_frame_json_is_the_dumps_of_poses_in_frame():
+    import numpy as np
+
+    from fastmap_cli.log import foxglove as fx
+    from fastmap_cli.log.writer import dumps
+
+    rng = np.random.default_rng(4)
+    xs = np.concatenate([rng.normal(0, 5, 40), [0.0, -0.0, 1e-300, 1e16, -3e-7, 123456789.125]])
+    ys = rng.normal(0, 1e3, len(xs))
+    ths = np.concatenate([rng.uniform(-7, 7, len(xs) - 3), [0.0, -0.0, np.pi]])
+    for t_ns, sl in ((0, slice(0, 0)), (1_700_000_000_123_456_789, slice(None)), (5, slice(3, 4))):
+        for frame in ("map", 'o"dd\u00e9'):
+            want = dumps(fx.poses_in_frame(t_ns, xs[sl], ys[sl], ths[sl], frame))
+            assert fx.poses_in_frame_json(t_ns, xs[sl], ys[sl], ths[sl], frame) == want
+    assert fx.poses_in_frame_json(3, [1, 2], np.array([0.5, 1.5], np.float32), [0, 1]) == \
+        dumps(fx.poses_in_frame(3, [1, 2], np.array([0.5, 1.5], np.float32), [0, 1]))
+    with pytest.raises(ValueError):
+        fx.poses_in_frame_json(3, [1.0, float("nan")], [0.0, 0.0], [0.0, 0.0])
+
+
+def test_write_encoded_validates_when_asked(tmp_path):
+    import jsonschema
+
+    with pytest.raises(jsonschema.ValidationError):
+        with LogWriter(tmp_path / "e.mcap", validate=True) as w:
+            w.write_encoded("/slam/particles", 1, b'{"timestamp":{"sec":0,"nsec":1},"frame_id":"map","poses":[1]}')

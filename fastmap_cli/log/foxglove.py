@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from fastmap_cli.log.writer import base64_text, dumps
+
 FLOAT32 = 7
 
 
@@ -60,6 +62,21 @@ def poses_in_frame(t_ns: int, xs, ys, thetas, frame_id: str = "map") -> dict:
     }
 
 
+def poses_in_frame_json(t_ns: int, xs, ys, thetas, frame_id: str = "map") -> bytes:
+    """``log.writer.dumps(poses_in_frame(...))``, the same bytes, without the dicts: a pose's
+    text from the reprs of its floats, as json writes them (/slam/particles, every iteration)."""
+    xs, ys, ths = (np.asarray(a, np.float64).reshape(-1) for a in (xs, ys, thetas))
+    if not (np.isfinite(xs).all() and np.isfinite(ys).all() and np.isfinite(ths).all()):
+        return dumps(poses_in_frame(t_ns, xs, ys, ths, frame_id))   # raises as json does
+    head = dumps({"timestamp": timestamp(t_ns), "frame_id": frame_id, "poses": []})
+    sin, cos = math.sin, math.cos
+    body = ",".join(
+        f'{{"position":{{"x":{x!r},"y":{y!r},"z":0.0}},'
+        f'"orientation":{{"x":0.0,"y":0.0,"z":{sin(0.5 * th)!r},"w":{cos(0.5 * th)!r}}}}}'
+        for x, y, th in zip(xs.tolist(), ys.tolist(), ths.tolist()))
+    return head[:-2] + body.encode() + b"]}"
+
+
 def poses_from_message(msg: dict) -> np.ndarray:
     """(P, 3) array of (x, y, theta)."""
     rows = [(p["position"]["x"], p["position"]["y"], yaw_of(p["orientation"])) for p in msg["poses"]]
@@ -80,7 +97,7 @@ def grid_message(t_ns: int, occupancy: np.ndarray, origin: tuple[float, float], 
         "row_stride": int(nx * 4),
         "cell_stride": 4,
         "fields": [{"name": "occupancy", "offset": 0, "type": FLOAT32}],
-        "data": base64.b64encode(occ.tobytes()).decode("ascii"),
+        "data": base64_text(occ.tobytes()),
     }
 
 
@@ -129,8 +146,8 @@ def grid_update_message(t_ns: int, iteration: int, indices: np.ndarray, values: 
         "timestamp": timestamp(t_ns), "frame_id": frame_id, "iteration": int(iteration),
         "column_count": int(nx), "row_count": int(ny), "cell_size": float(resolution),
         "origin": {"x": float(origin[0]), "y": float(origin[1])},
-        "indices": base64.b64encode(np.ascontiguousarray(indices, dtype="<i4").tobytes()).decode("ascii"),
-        "values": base64.b64encode(np.ascontiguousarray(values, dtype="<f4").tobytes()).decode("ascii"),
+        "indices": base64_text(np.ascontiguousarray(indices, dtype="<i4").tobytes()),
+        "values": base64_text(np.ascontiguousarray(values, dtype="<f4").tobytes()),
     }
 
 
