@@ -121,26 +121,26 @@ def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_ran
     """
     r = np.asarray(ranges, np.float64)[None, :]
     sel = used_beams(r, max_range, p)[0]
-    k = int(sel.sum())
-    mounts = np.empty((k, 3))
-    mounts[:, 0] = mount[0]
-    mounts[:, 1] = mount[1]
-    mounts[:, 2] = mount[2] + np.asarray(angles, np.float64)[sel]
     rr = r[0, sel]
-    rows = ob.beam_rows(k, kind=ob.KIND_LINE, slot=slot, mount=mounts, rng=rr, sigma=p.sigma + p.sigma_per_m * rr,
-                        half=0.0, lines=1, free_w=p.free_weight, stop_w=p.stop_weight, eps=p.outlier,
+    rows = ob.beam_rows(len(rr), kind=ob.KIND_LINE, slot=slot, mount=_mounts(mount, angles, sel), rng=rr,
+                        sigma=p.sigma + p.sigma_per_m * rr, half=0.0, lines=1, free_w=p.free_weight,
+                        stop_w=p.stop_weight, eps=p.outlier,
                         uniform=p.outlier_density if p.outlier_density > 0 else 1.0 / max_range)
     if p.no_return_range <= 0:
         return rows
     free = no_return_beams(r, max_range, p)[0]
-    m = int(free.sum())
-    fm = np.empty((m, 3))
-    fm[:, 0] = mount[0]
-    fm[:, 1] = mount[1]
-    fm[:, 2] = mount[2] + np.asarray(angles, np.float64)[free]
-    free_rows = ob.beam_rows(m, kind=ob.KIND_FREE, slot=slot, mount=fm, rng=p.no_return_range, lines=1,
-                             free_w=p.free_weight, eps=p.outlier)
+    free_rows = ob.beam_rows(int(free.sum()), kind=ob.KIND_FREE, slot=slot, mount=_mounts(mount, angles, free),
+                             rng=p.no_return_range, lines=1, free_w=p.free_weight, eps=p.outlier)
     return np.concatenate([rows, free_rows])
+
+
+def _mounts(mount: np.ndarray, angles: np.ndarray, sel: np.ndarray) -> np.ndarray:
+    """(k, 3) mounts x, y (m), yaw (rad) of the k selected beams (``sel`` (B,) bool)."""
+    out = np.empty((int(sel.sum()), 3))
+    out[:, 0] = mount[0]
+    out[:, 1] = mount[1]
+    out[:, 2] = mount[2] + np.asarray(angles, np.float64)[sel]
+    return out
 
 
 def no_return_beams(ranges: np.ndarray, max_range: float, p: LaserParams) -> np.ndarray:
