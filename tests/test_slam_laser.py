@@ -247,6 +247,34 @@ def test_shifted_scores_are_the_one_shift_at_a_time_scores():
     assert 0.0 < got.min() < got.max() < 1.0
 
 
+def test_loop_closure_measures_the_offset_of_the_last_pass_and_splits_it():
+    """A path through a box room whose last pass (over the first's ground) is moved 0.2 m
+    across its heading: the closure score drops and the search finds that shift, across."""
+    geo = GridGeometry.covering(-1.0, -1.0, 7.0, 5.0, 0.05)
+    angles = np.radians(np.arange(-90, 91, 2.0))
+    lp = LaserParams(beam_step=1)
+    model = ob.model_vector(0.3, 1 / 3)
+    xs = np.concatenate([np.linspace(1.0, 2.5, 10), np.linspace(2.6, 4.4, 20), np.linspace(1.0, 2.5, 10)])
+    truth = np.stack([xs, np.full(len(xs), 1.5), np.zeros(len(xs))], axis=1)
+    ranges = np.array([_box_ranges(p, angles, 0.0, 0.0, 6.0, 4.0) for p in truth])
+    beams = [laser.scan_rows(ranges[i], angles, np.zeros(3), 8.0, lp) for i in range(len(xs))]
+    used = laser.used_beams(ranges, 8.0, lp)
+
+    def closure(poses):
+        return cs.loop_closure(poses, beams, lambda idx: laser.endpoints(poses[idx], ranges[idx], angles,
+                                                                          np.zeros(3), used[idx]), geo, model)
+    closed = closure(truth)
+    assert closed["closure_score"] > 0.9 and closed["closure_offset_m"] < 0.03
+    off = truth.copy()
+    off[-10:, 1] += 0.2
+    opened = closure(off)
+    assert opened["closure_score"] < closed["closure_score"] - 0.3
+    # to within a cell: the score counts endpoints within one cell of a wall, so shifts
+    # closer than that tie, and ties keep the smaller shift
+    assert opened["closure_across_m"] == pytest.approx(-0.2, abs=0.051)
+    assert abs(opened["closure_along_m"]) <= 0.051
+
+
 def _box_ranges(pose, angles, x0, y0, x1, y1):
     """Ranges (m) from pose to the walls of the box [x0, x1] x [y0, y1] (the pose inside it)."""
     a = pose[2] + angles

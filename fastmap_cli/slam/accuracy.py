@@ -123,8 +123,10 @@ def run_case(case: Case, workdir: Path, loop5_text: Path | None,
 def _one_line(case: Case, m: dict) -> str:
     if case.kind == "loop5":
         loop = m.get("loop") or {}
-        return (f"scan consistency {m['scan_consistency']:.3f}, closure {loop.get('closure_score', float('nan')):.2f}"
-                f" (offset {loop.get('closure_offset_m', float('nan')):.2f} m), {m['cpu_seconds']:.1f} s CPU")
+        nan = float("nan")
+        return (f"scan consistency {m['scan_consistency']:.3f}, closure {loop.get('closure_score', nan):.2f}"
+                f" (offset {loop.get('closure_offset_m', nan):.2f} m: along {loop.get('closure_along_m', nan):+.2f},"
+                f" across {loop.get('closure_across_m', nan):+.2f}), {m['cpu_seconds']:.1f} s CPU")
     return (f"ATE {m['ate_m']:.3f} m (dead reckoning {m['dead_reckoning_ate_m']:.3f}),"
             f" F1 {m.get('map_f1', float('nan')):.2f}, {m['seconds_per_iteration_mean']:.3f} s/it")
 
@@ -156,6 +158,7 @@ def summarise(case: Case, runs: list[dict]) -> dict:
         row.update({"scan_consistency_median": float(np.median(cons)), "scan_consistency_worst": float(np.min(cons)),
                     "closure_score": [lp.get("closure_score") for lp in loops],
                     "closure_offset_m": [lp.get("closure_offset_m") for lp in loops],
+                    "closure_across_m": [lp.get("closure_across_m") for lp in loops],
                     "cpu_seconds_worst": float(np.max([m["cpu_seconds"] for m in runs])),
                     "scan_consistency": cons})
         return row
@@ -192,7 +195,9 @@ def format_table(rows: list[dict]) -> str:
         cons = " ".join(f"{c:.3f}" for c in r["scan_consistency"])
         clo = " ".join("-" if c is None else f"{c:.2f}" for c in r["closure_score"])
         off = " ".join("-" if c is None else f"{c:.2f}" for c in r["closure_offset_m"])
-        out.append(f"{r['case']}: scan consistency per seed {cons}; closure score {clo}; closure offset (m) {off};"
+        across = " ".join("-" if c is None else f"{c:+.2f}" for c in r.get("closure_across_m", []))
+        out.append(f"{r['case']}: scan consistency per seed {cons}; closure score {clo}; closure offset (m) {off}"
+                   f" (across the heading {across});"
                    f" worst CPU {r['cpu_seconds_worst']:.1f} s; {r['seconds_per_iteration']:.3f} s/it")
     return "\n".join(out)
 

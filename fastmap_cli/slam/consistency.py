@@ -74,7 +74,10 @@ def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_
     pass is shifted rigidly (within ``search_m`` m and ``search_deg`` degrees, about its
     centroid) to where it fits the first pass best: ``closure_offset_m`` and
     ``closure_offset_deg`` are that shift, how far apart the estimate places the two passes
-    (0 for a closed loop with single walls). Empty dict when the path has no such passes.
+    (0 for a closed loop with single walls). ``closure_along_m`` and ``closure_across_m``
+    split the shift along and across the last pass's mean heading: across a corridor it
+    doubles the walls; along one it is often ambiguous (parallel walls fit at any shift,
+    only doors and corners tell). Empty dict when the path has no such passes.
     """
     passes = passes_over_start(len(poses))
     if passes is None:
@@ -110,8 +113,11 @@ def loop_closure(poses: np.ndarray, beams_per_scan: list[np.ndarray], endpoints_
                   np.radians(np.arange(-search_deg, search_deg + 1e-9, 1.0)))
     fine = np.arange(-coarse, coarse + 1e-9, geo.resolution / 2)
     best = search(best, best[1] + fine, best[2] + fine, best[3] + np.radians(np.arange(-1.0, 1.0 + 1e-9, 0.25)))
+    h = math.atan2(np.sin(poses[last, 2]).mean(), np.cos(poses[last, 2]).mean())
     return {"closure_score": at_zero, "closure_best_score": best[0],
             "closure_offset_m": float(math.hypot(best[1], best[2])), "closure_offset_deg": float(math.degrees(best[3])),
+            "closure_along_m": float(best[1] * math.cos(h) + best[2] * math.sin(h)),
+            "closure_across_m": float(-best[1] * math.sin(h) + best[2] * math.cos(h)),
             "closure_first_pass": [int(first[0]), int(first[-1])], "closure_last_pass": [int(last[0]), int(last[-1])]}
 
 
