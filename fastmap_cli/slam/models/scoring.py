@@ -22,13 +22,6 @@ from fastmap_cli.slam.models.raytrace import trace_line
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _totals_at(c, vd, vh, vs, pd, ph, fade_pow, fading, now):
-    """(d, h) of cell c of the dense view; without ``fading`` the stamp is not read."""
-    age = now - vs[c] if fading else 0
-    return ob.cell_totals(pd[c], ph[c], vd[c], vh[c], age, fade_pow)
-
-
-@njit(cache=True, nogil=True, inline="always")
 def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now, r, sigma, lead,
                   tweak_d, tweak_h, k_sigma, tau_max):
     """The stop-sum of a traced line of n cells for a reading r (thesis eq. 4.2).
@@ -43,7 +36,9 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now
         x = seg[i]
         if x <= 0.0:
             continue
-        d, h = _totals_at(cells[i], vd, vh, vs, pd, ph, fade_pow, fading, now)
+        c = cells[i]
+        age = now - vs[c] if fading else 0
+        d, h = ob.cell_totals(pd[c], ph[c], vd[c], vh[c], age, fade_pow)
         if s_in[i] + 0.5 * x + lead < r:
             tau += x * ob.stop_rate(d, h, tweak_d, tweak_h)
         else:
@@ -65,7 +60,9 @@ def line_depth(n, cells, seg, vd, vh, vs, pd, ph, fade_pow, fading, now, tweak_d
         x = seg[i]
         if x <= 0.0:
             continue
-        d, h = _totals_at(cells[i], vd, vh, vs, pd, ph, fade_pow, fading, now)
+        c = cells[i]
+        age = now - vs[c] if fading else 0
+        d, h = ob.cell_totals(pd[c], ph[c], vd[c], vh[c], age, fade_pow)
         tau += x * ob.stop_rate(d, h, tweak_d, tweak_h)
         if tau > tau_max:
             break
