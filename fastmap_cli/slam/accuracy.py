@@ -195,7 +195,7 @@ def format_table(rows: list[dict]) -> str:
         cons = " ".join(f"{c:.3f}" for c in r["scan_consistency"])
         clo = " ".join("-" if c is None else f"{c:.2f}" for c in r["closure_score"])
         off = " ".join("-" if c is None else f"{c:.2f}" for c in r["closure_offset_m"])
-        across = " ".join("-" if c is None else f"{c:+.2f}" for c in r.get("closure_across_m", []))
+        across = " ".join("-" if c is None else f"{c:+.2f}" for c in r["closure_across_m"])
         out.append(f"{r['case']}: scan consistency per seed {cons}; closure score {clo}; closure offset (m) {off}"
                    f" (across the heading {across});"
                    f" worst CPU {r['cpu_seconds_worst']:.1f} s; {r['seconds_per_iteration']:.3f} s/it")

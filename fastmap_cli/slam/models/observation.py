@@ -200,11 +200,12 @@ def close_free(tau, eps, robust, inlier_out, j, b):
     every cell of its line, mixed with ``eps``, the chance of a spurious no-return (glass,
     a dark surface). Writes the reading's inlier weight (as ``inlier_weight``, so that a
     no-return through a wall the map is sure of does not wear the wall away) to
-    ``inlier_out[j, b]``; returns the log likelihood.
+    ``inlier_out[j, b]``; returns the log likelihood. A no-return is mixed as a probability
+    where a hit is mixed as a density, so the outlier term's ``uniform`` is 1.
     """
-    a = (1.0 - eps) * math.exp(-tau)
-    inlier_out[j, b] = np.float32(a / (a + eps)) if robust else np.float32(1.0)
-    return math.log(a + eps)
+    p_pass = math.exp(-tau)
+    inlier_out[j, b] = inlier_weight(p_pass, eps, 1.0, robust)
+    return reading_log_likelihood(p_pass, eps, 1.0)
 
 
 @njit(cache=True, inline="always")
