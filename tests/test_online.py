@@ -359,30 +359,16 @@ def test_a_laser_log_is_refused_online_with_a_pointer_to_offline(tmp_path):
 
 
 def test_q_ends_a_hand_driven_recording_and_the_slam_process_finishes_every_tick(tmp_path):
-    import pty
-
-    from tests.test_record_teleop import UP, _wait_for
+    from tests.test_record_teleop import UP, _wait_for, keys_recording
 
     log, out = tmp_path / "keys.mcap", tmp_path / "live"
-    master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "fastmap_cli", "record", "-o", str(log), "--sim", "corridor",
-                             "--keys", "--speed", "0.1", "--duration", "20", "--slam", "-n", "50",
-                             "--slam-output", str(out)], cwd=ROOT, stdin=slave, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
-    os.close(slave)
-    try:
-        seen = _wait_for(proc.stderr.fileno(), b"arrow keys drive", 90)
-        assert b"arrow keys drive" in seen, seen
+    with keys_recording(["-o", str(log), "--sim", "corridor", "--keys", "--speed", "0.1", "--duration", "20",
+                         "--slam", "-n", "50", "--slam-output", str(out)], 90, cwd=ROOT) as (proc, master, seen):
         os.write(master, UP)
         time.sleep(1.0)
         os.write(master, b"q")      # stops the robot and ends the recording; the filter then finishes
         proc.wait(timeout=60)
         err = seen + _wait_for(proc.stderr.fileno(), b"recorded", 5)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        os.close(master)
-        proc.stderr.close()
     assert proc.returncode == 0, err
     r = LogReader(log)
     assert r.read_topic("/motor/pots")[-1][1]["pots"] == STOP

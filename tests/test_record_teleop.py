@@ -3,6 +3,7 @@ the controller, a real pseudo-terminal, and `fastmap record --sim ... --keys` dr
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pty
 import subprocess
@@ -99,27 +100,36 @@ def _wait_for(stream_fd, needle: bytes, timeout: float) -> bytes:
     return seen
 
 
-def test_record_the_simulator_by_arrow_keys(tmp_path):
-    out = tmp_path / "keys.mcap"
+@contextlib.contextmanager
+def keys_recording(args: list[str], prompt_timeout: float, cwd=None):
+    """``fastmap record ... --keys`` with a pseudo-terminal for stdin, once it says the arrow
+    keys drive: yields (process, the terminal's master fd, stderr so far); kills the process
+    if it still runs, closes the terminal and stderr."""
     master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "fastmap_cli", "record", "-o", str(out), "--sim", "corridor",
-                             "--keys", "--speed", "0.1", "--duration", "20"],
-                            stdin=slave, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([sys.executable, "-m", "fastmap_cli", "record", *args], cwd=cwd, stdin=slave,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     os.close(slave)
     try:
-        seen = _wait_for(proc.stderr.fileno(), b"arrow keys drive", 60)
+        seen = _wait_for(proc.stderr.fileno(), b"arrow keys drive", prompt_timeout)
         assert b"arrow keys drive" in seen, seen
+        yield proc, master, seen
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+        proc.stderr.close()
+
+
+def test_record_the_simulator_by_arrow_keys(tmp_path):
+    out = tmp_path / "keys.mcap"
+    with keys_recording(["-o", str(out), "--sim", "corridor", "--keys", "--speed", "0.1", "--duration", "20"],
+                        60) as (proc, master, _):
         os.write(master, UP)
         time.sleep(0.9)
         os.write(master, b"s")       # any other key stops
         time.sleep(0.7)
         os.write(master, b"q")       # stop and end
         proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        os.close(master)
-        proc.stderr.close()
     assert proc.returncode == 0
     r = LogReader(out)
     assert r.metadata["source"]["control"] == "keys"

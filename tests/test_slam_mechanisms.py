@@ -36,18 +36,23 @@ def digest(result: Path) -> str:
     return h.hexdigest()
 
 
-@pytest.fixture(scope="module")
-def logs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("mechanisms")
+def pinned_logs(d: Path) -> dict:
+    """The logs the pinned digests were taken on: corridor seed 2 and the loop5 excerpt."""
     corridor = d / "corridor2.mcap"
     run_sim("corridor", corridor, seed=2, progress=None)
     excerpt = d / "excerpt.mcap"
     import_dpslam(EXCERPT, excerpt)
+    return {"corridor": corridor, "excerpt": excerpt}
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mechanisms")
     assault = {}
     for s in (1, 2, 3, 4):
         assault[s] = d / f"assault{s}.mcap"
         run_sim("assault", assault[s], seed=s, progress=None)
-    return {"corridor": corridor, "excerpt": excerpt, "assault": assault}
+    return {**pinned_logs(d), "assault": assault}
 
 
 def test_flat_filter_gives_the_results_of_before(logs, tmp_path):

@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 
 from fastmap_cli.cores import threads_per_job
-from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.errors import UserError
-from fastmap_cli.importers.dpslam import import_dpslam
 from fastmap_cli.slam.filters.particle import ParticleFilter
 from fastmap_cli.slam.inputs import load_job
 from fastmap_cli.slam.params import SlamParams
@@ -18,7 +16,7 @@ from fastmap_cli.slam.run import run_slam
 from fastmap_cli.slam.sharedmap import dpmap, threaded
 from fastmap_cli.slam.sharedmap.dpmap import SharedMap
 from tests.cli_runner import run_cli
-from tests.test_slam_mechanisms import EXCERPT, digest
+from tests.test_slam_mechanisms import digest, pinned_logs
 
 # what may differ between two runs of the same job: the clock and the process's memory
 TIMING = {"seconds_per_iteration_mean", "seconds_per_iteration_p95", "seconds_total", "jit_seconds",
@@ -27,12 +25,7 @@ TIMING = {"seconds_per_iteration_mean", "seconds_per_iteration_p95", "seconds_to
 
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory):
-    d = tmp_path_factory.mktemp("threads")
-    corridor = d / "corridor2.mcap"
-    run_sim("corridor", corridor, seed=2, progress=None)
-    excerpt = d / "excerpt.mcap"
-    import_dpslam(EXCERPT, excerpt)
-    return {"corridor": corridor, "excerpt": excerpt}
+    return pinned_logs(tmp_path_factory.mktemp("threads"))
 
 
 @pytest.fixture
