@@ -108,9 +108,7 @@ def used_beams(ranges: np.ndarray, max_range: float, p: LaserParams) -> np.ndarr
     if not isinstance(p.beam_step, int) or p.beam_step < 1:
         raise UserError("--set", f"laser.beam_step: must be an integer >= 1 (got {p.beam_step})")
     r = np.asarray(ranges, np.float64)
-    keep = np.zeros(r.shape, bool)
-    keep[:, ::p.beam_step] = True
-    return keep & np.isfinite(r) & (r >= p.min_range) & (r < max_range)
+    return _on_beam_step(r.shape, p.beam_step) & np.isfinite(r) & (r >= p.min_range) & (r < max_range)
 
 
 def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_range: float, p: LaserParams,
@@ -147,10 +145,16 @@ def no_return_beams(ranges: np.ndarray, max_range: float, p: LaserParams) -> np.
     """Boolean mask (K, B) of the no-return readings used as free space (``laser.no_return_range``
     > 0): every beam_step-th beam at or beyond the no-return threshold."""
     r = np.asarray(ranges, np.float64)
-    keep = np.zeros(r.shape, bool)
-    if p.no_return_range > 0:
-        keep[:, ::p.beam_step] = True
-    return keep & np.isfinite(r) & (r >= max_range)
+    if p.no_return_range <= 0:
+        return np.zeros(r.shape, bool)
+    return _on_beam_step(r.shape, p.beam_step) & np.isfinite(r) & (r >= max_range)
+
+
+def _on_beam_step(shape: tuple[int, int], beam_step: int) -> np.ndarray:
+    """Boolean mask (K, B): True on every ``beam_step``-th beam of every scan."""
+    keep = np.zeros(shape, bool)
+    keep[:, ::beam_step] = True
+    return keep
 
 
 def endpoints(poses: np.ndarray, ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray,
