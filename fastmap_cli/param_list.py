@@ -36,6 +36,7 @@ UNITS: dict[str, str] = {
     "laser.outlier_density": "1/m (0: 1 / max range)", "laser.candidates": "poses per particle",
     "laser.resample": "ess | distinct", "laser.cull": "log likelihood (tempered)",
     "laser.cull_passes": "passes", "laser.cull_window": "m", "laser.no_return_range": "m (0: no-returns unused)",
+    "laser.prior_weight": "factor on model.tweak_d / tweak_h", "laser.rotate_beams": "true | false",
     "odometry.model": "rtr | cdt",
     "odometry.cdt_d_per_d": "m per m", "odometry.cdt_d_per_t": "m per rad", "odometry.cdt_c_per_d": "m per m",
     "odometry.cdt_c_per_t": "m per rad", "odometry.cdt_t_per_d": "rad per m", "odometry.cdt_t_per_t": "rad per rad",

@@ -139,6 +139,20 @@ def test_beam_rows_skip_no_return_and_subsample():
         laser.scan_rows(r, angles, np.zeros(3), 8.183, LaserParams(beam_step=0))
 
 
+def test_rotated_beams_start_at_the_scan_number_modulo_the_step():
+    angles = np.radians(np.arange(-90, 91, 1.0))
+    ranges = np.full((4, 181), 2.0)
+    fixed, turning = LaserParams(beam_step=3), LaserParams(beam_step=3, rotate_beams=True)
+    assert np.array_equal(laser.used_beams(ranges, 8.0, fixed), np.tile(np.arange(181) % 3 == 0, (4, 1)))
+    used = laser.used_beams(ranges, 8.0, turning, first_scan=1)
+    for k in range(4):
+        assert np.array_equal(np.flatnonzero(used[k]), np.arange((1 + k) % 3, 181, 3))
+        rows = laser.scan_rows(ranges[k], angles, np.zeros(3), 8.0, turning, scan=1 + k)
+        assert np.allclose(rows[:, ob.B_YAW], angles[used[k]])
+    assert np.array_equal(laser.scan_rows(ranges[0], angles, np.zeros(3), 8.0, fixed, scan=2),
+                          laser.scan_rows(ranges[0], angles, np.zeros(3), 8.0, fixed))
+
+
 def test_no_returns_become_free_lines_only_when_asked():
     angles = np.radians(np.arange(-90, 91, 1.0))
     r = np.full(181, 2.0)
@@ -175,6 +189,42 @@ def test_a_no_return_line_is_free_space_and_scores_the_chance_of_passing():
     l_free, _, _ = m.evaluate(along, free)
     assert l_wall[0] < l_free[0] - 1.0
     assert l_wall[0] >= np.log(0.1) - 1e-12                  # a spurious no-return: never below eps
+
+
+def test_prior_weight_scales_the_laser_cell_prior_only():
+    p = SlamParams()
+    sonar = ob.model_from_params(p)
+    for w in (1.0, 0.01):
+        m = ob.model_from_params(p.with_overrides([f"laser.prior_weight={w}"]), laser=True)
+        assert m[ob.M_TWEAK_D] == pytest.approx(p.model.tweak_d * w) and m[ob.M_TWEAK_H] == pytest.approx(p.model.tweak_h * w)
+        assert ob.model_from_params(p.with_overrides([f"laser.prior_weight={w}"])).tolist() == sonar.tolist()
+    with pytest.raises(UserError, match="laser.prior_weight"):
+        p.with_overrides(["laser.prior_weight=0"])
+
+
+def test_a_light_prior_makes_a_mapped_wall_opaque():
+    """A ring wall written 5 times: a scan whose readings run 0.2 m past it (the pose of a
+    particle ahead of the one that mapped it) loses much more against the scan that ends on
+    it when the cell prior is light: the wall's own stops decide, unknown-like transparency
+    does not remain. Behind the wall (0.2 m short) the light prior also costs more."""
+    geo = GridGeometry(0.0, 0.0, 0.05, 80, 80)
+    pose = np.array([[[2.0, 2.0, 0.0]]])
+
+    def ring(r):
+        yaw = np.linspace(-np.pi, np.pi, 36, endpoint=False)
+        mounts = np.stack([np.zeros(36), np.zeros(36), yaw], axis=1)
+        return ob.beam_rows(36, mount=mounts, rng=r, sigma=0.035, free_w=1.0, stop_w=1.0, eps=0.1, uniform=1 / 8)
+
+    gap = {}
+    for w in (1.0, 0.01):
+        m = SharedMap(1, geo, ob.model_vector(0.3 * w, w / 3.0))
+        for _ in range(5):
+            _, best, inlier = m.evaluate(pose, ring(1.0))
+            m.commit(np.array([0]), pose, ring(1.0), best, inlier)
+        on = m.evaluate(pose, ring(1.0))[0][0]
+        gap[w] = (on - m.evaluate(pose, ring(1.2))[0][0], on - m.evaluate(pose, ring(0.8))[0][0])
+    assert gap[0.01][0] > gap[1.0][0] + 5.0, gap
+    assert gap[0.01][1] > gap[1.0][1], gap
 
 
 def test_endpoints_are_projected_from_the_pose():

@@ -24,7 +24,8 @@ from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
 EXCERPT = Path(__file__).parent / "data" / "loop5_excerpt.log"
 # the flat filter on every 2nd beam (laser.beam_step's default before issue 13's speed-up)
-FLAT_LASER = ("laser.candidates=1", "laser.resample=ess", "odometry.model=rtr", "laser.beam_step=2")
+FLAT_LASER = ("laser.candidates=1", "laser.resample=ess", "odometry.model=rtr", "laser.beam_step=2",
+              "laser.prior_weight=1")
 
 
 def digest(result: Path) -> str:

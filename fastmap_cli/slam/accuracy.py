@@ -190,6 +190,10 @@ def format_table(rows: list[dict]) -> str:
                        f" {r['map_precision_median']:>5.2f} {r['map_recall_median']:>5.2f} {r['map_f1_median']:>5.2f}"
                        f" {ch:>7} {r['seconds_per_iteration']:>6.3f}")
     for r in rows:
+        if r["kind"] == "reference":
+            out.append(f"{r['case']}: scan consistency {r['scan_consistency']:.3f}; closure score"
+                       f" {r['closure_score']:.2f}; closure offset {r['closure_offset_m']:.2f} m"
+                       f" (along {r['closure_along_m']:+.2f}, across {r['closure_across_m']:+.2f})")
         if r["kind"] != "loop5":
             continue
         cons = " ".join(f"{c:.3f}" for c in r["scan_consistency"])
@@ -202,7 +206,11 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-CLOSED_SCORE = 0.6     # closure_score at least this: the last pass's endpoints land on the first pass's walls
+# The original DP-SLAM's own loop5 trajectory (its closed rectangle; ``dpslam_reference``) scores
+# 0.49 at zero shift and fits best 0.025 m away: the first pass's pre-turn scans see the far
+# corridor at grazing angles, so even a closed loop puts half the last pass's endpoints off
+# their thin walls. The score line sits below that; the offset decides.
+CLOSED_SCORE = 0.4     # closure_score at least this: the last pass's endpoints land on the first pass's walls
 CLOSED_OFFSET = 0.15   # m: and shifting the last pass does not fit it better by more than this
 
 
@@ -271,4 +279,22 @@ def run_accuracy(workdir: Path, seeds: tuple[int, ...], full: bool = False, loop
         if progress is not None:
             progress(f"[{k + 1}/{len(cases)}] {case.label}, seeds {','.join(map(str, case.seeds))}")
         rows.append(run_case(case, workdir, loop5_text, progress))
+    if loop5_text is not None:
+        rows.append(reference_row(_loop5_log(workdir, loop5_text)))
     return rows, targets(rows)
+
+
+def reference_row(loop5_log: Path) -> dict:
+    """The original DP-SLAM's loop5 trajectory, scored as the loop5 rows are (no run: its poses
+    are stored, ``dpslam_reference``)."""
+    from fastmap_cli.slam import inputs, outputs
+    from fastmap_cli.slam.dpslam_reference import reference_poses
+
+    params = SlamParams(particles=LOOP5_PARTICLES)
+    job = inputs.load_job(loop5_log, params)
+    scores = outputs.laser_scores(job, params, reference_poses(job.reference, float(job.data.mount[0])))
+    loop = scores["loop"] or {}
+    return {"case": "loop5 original DP-SLAM 0.1.1 (50 + 50 particles, its stored trajectory)", "kind": "reference",
+            "diverged": [], "scan_consistency": scores["scan_consistency"],
+            "closure_score": loop.get("closure_score"), "closure_offset_m": loop.get("closure_offset_m"),
+            "closure_across_m": loop.get("closure_across_m"), "closure_along_m": loop.get("closure_along_m")}

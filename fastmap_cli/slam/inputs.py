@@ -190,7 +190,7 @@ def _laser_job(log, params: SlamParams) -> Job:
     deltas = odometry_deltas(odom)
     one_slot = np.zeros(1)
     iterations = [Iteration(float(log.t[k]), float(log.t[k]), deltas[k], one_slot,
-                            laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, params.laser))
+                            laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, params.laser, scan=k))
                   for k in range(len(odom))]
     reach = float(np.max(log.ranges[used], initial=0.0)) + params.map.margin
     model = ob.model_from_params(params, laser=True)

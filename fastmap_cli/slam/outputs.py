@@ -22,6 +22,7 @@ from fastmap_cli.slam import foxglove_topics as ft
 from fastmap_cli.slam import metrics as mt
 from fastmap_cli.slam.map_updates import MapTracker
 from fastmap_cli.slam.models import laser
+from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.sharedmap import occupancy as oc
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
@@ -185,32 +186,51 @@ def metrics(job, params: SlamParams, log_path, rows: list[dict], seconds: list[f
 
 
 def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> dict:
-    log, geo = job.data, job.geometry
+    log = job.data
     max_range = laser.no_return_threshold(log.max_range, params.laser)
-    used = laser.used_beams(log.ranges, max_range, params.laser)
-    beams = [it.beams for it in job.iterations]
     odom = job.reference
-    thr = params.map.occupied_threshold
-    def ends(poses, idx=slice(None)):
-        return laser.endpoints(poses[idx], log.ranges[idx], log.angles, log.mount, used[idx])
-
-    slam_score, _ = cs.scan_consistency(lineage, beams, ends(lineage), geo, job.model, thr)
-    odom_score, _ = cs.scan_consistency(odom, beams, ends(odom), geo, job.model, thr)
+    scores = laser_scores(job, params, lineage)
     out = dict(head)
     out.update({"prior": None, "iterations": len(job.iterations), "motion_model": "differential",
-                "beams_used": int(used.sum()), "no_return_threshold_m": max_range})
+                "beams_used": int(laser.used_beams(log.ranges, max_range, params.laser).sum()),
+                "no_return_threshold_m": max_range})
     out.update(filter_summary(rows, seconds, params.particles))
     out["jit_seconds"] = jit_s
     out.update(_memory(dpmap))
     out.update({
-        "scan_consistency": slam_score,
-        "odometry_scan_consistency": odom_score,
+        "scan_consistency": scores["scan_consistency"],
+        "odometry_scan_consistency": laser_scores(job, params, odom, loop=False)["scan_consistency"],
         "scan_consistency_definition": ("fraction of used beam endpoints within one cell of an occupied cell "
                                         "(occupancy > map.occupied_threshold) of the map that one noise-free "
-                                        "particle writes from all scans at the trajectory's poses"),
+                                        "particle writes from all scans at the trajectory's poses (cell prior at "
+                                        "full weight, laser.prior_weight 1, whatever the filter used)"),
         "final_odometry_offset_m": float(np.hypot(*(lineage[-1, :2] - odom[-1, :2]))),
     })
-    out["loop"] = cs.loop_closure(lineage, beams, lambda idx: ends(lineage, idx), geo, job.model, thr) or None
+    out["loop"] = scores["loop"]
+    return out
+
+
+def laser_scores(job, params: SlamParams, poses: np.ndarray, loop: bool = True) -> dict:
+    """Scan consistency and (``loop``) loop closure of a laser job's trajectory ``poses``
+    (K, 3), robot centre, m / rad, one pose per scan. The scores' map keeps the cell prior at
+    full weight whatever ``laser.prior_weight`` the filter ran with, so that a trajectory has
+    one score, whichever filter (or program) made it; for the same reason it uses the same
+    beams of every scan (``rotate_beams`` off)."""
+    log, geo = job.data, job.geometry
+    mp = params.with_overrides(["laser.prior_weight=1", "laser.rotate_beams=false"])
+    max_range = laser.no_return_threshold(log.max_range, mp.laser)
+    used = laser.used_beams(log.ranges, max_range, mp.laser)
+    beams = [laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, mp.laser, scan=k)
+             for k in range(len(log.ranges))]
+    thr = mp.map.occupied_threshold
+    metric = ob.model_from_params(mp, laser=True)
+
+    def ends(idx=slice(None)):
+        return laser.endpoints(poses[idx], log.ranges[idx], log.angles, log.mount, used[idx])
+
+    out = {"scan_consistency": cs.scan_consistency(poses, beams, ends(), geo, metric, thr)[0]}
+    if loop:
+        out["loop"] = cs.loop_closure(poses, beams, ends, geo, metric, thr) or None
     return out
 
 

@@ -160,6 +160,11 @@ class LaserParams:
     each beam, then full ones) with candidates ``cull`` (tempered log likelihood) below the
     best so far culled after each pass: 12 s of CPU per run instead of 26-32 s, scan
     consistency 0.979-0.981 (was 0.977-0.983), loop closure score 0.26-0.41 (was 0-0.46).
+
+    ``prior_weight`` (issue 13): with the sonar / IR prior at full weight, a laser wall cell
+    stays half transparent and the scans' likelihood prefers poses behind the true one (on
+    the original DP-SLAM's loop5 trajectory, by 6 cm per scan on average, 12 cm in the long
+    corridors): the estimate fell 0.7 m behind over 5 m. At 0.01 the lag is 2 cm per scan.
     """
 
     beam_step: int = 3
@@ -181,6 +186,11 @@ class LaserParams:
                                       # (DP-SLAM: 3.5 cells); 0: no quick passes
     no_return_range: float = 0.0      # m: no-return readings are free space this far (DP-SLAM: 7.95 m of its
                                       # 8.18 m laser), scored by the chance of passing; 0: not used
+    rotate_beams: bool = False        # scan k uses the beams from k mod beam_step: over beam_step scans the map
+                                      # gets every beam direction (fixed ones leave dotted walls)
+    prior_weight: float = 0.01        # the cells' prior (model.tweak_d, tweak_h) counts this much on laser
+                                      # logs: unknown cells keep rho = tweak_d / tweak_h, but a cell's own stops
+                                      # and distance decide it (DP-SLAM: 4 cells of distance); 1: as sonar / IR
 
 
 @dataclass
@@ -319,6 +329,7 @@ class SlamParams:
             raise UserError("--set", f"model.readings: must be 'latest' or 'all' (got {self.model.readings!r})")
         checks = {
             "model.tweak_d": self.model.tweak_d > 0, "model.tweak_h": self.model.tweak_h > 0,
+            "laser.prior_weight": self.laser.prior_weight > 0,
             "model.k_sigma": self.model.k_sigma > 0, "sonar.fan_lines": 1 <= self.sonar.fan_lines <= 64,
             "map.fade": 0 < self.map.fade <= 1,
             "motion.stall_probability": self.motion.stall_probability <= 1,

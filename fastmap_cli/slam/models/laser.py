@@ -103,22 +103,24 @@ def no_return_threshold(log_max_range: float, p: LaserParams) -> float:
     return p.max_range if p.max_range > 0 else float(log_max_range)
 
 
-def used_beams(ranges: np.ndarray, max_range: float, p: LaserParams) -> np.ndarray:
-    """Boolean mask (K, B) of the readings used as hits: every beam_step-th beam, in range."""
+def used_beams(ranges: np.ndarray, max_range: float, p: LaserParams, first_scan: int = 0) -> np.ndarray:
+    """Boolean mask (K, B) of the readings used as hits: every beam_step-th beam, in range
+    (row k is scan ``first_scan + k``: with ``rotate_beams`` its beams start at that scan
+    number modulo beam_step)."""
     if not isinstance(p.beam_step, int) or p.beam_step < 1:
         raise UserError("--set", f"laser.beam_step: must be an integer >= 1 (got {p.beam_step})")
     r = np.asarray(ranges, np.float64)
-    return _on_beam_step(r.shape, p.beam_step) & np.isfinite(r) & (r >= p.min_range) & (r < max_range)
+    return _on_beam_step(r.shape, p, first_scan) & np.isfinite(r) & (r >= p.min_range) & (r < max_range)
 
 
 def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_range: float, p: LaserParams,
-              slot: int = 0) -> np.ndarray:
-    """Beam table rows (k, BEAM_FIELDS) of one scan: ranges (B,) m at angles (B,) rad.
+              slot: int = 0, scan: int = 0) -> np.ndarray:
+    """Beam table rows (k, BEAM_FIELDS) of scan number ``scan``: ranges (B,) m at angles (B,) rad.
 
     The line of beam j starts at the laser's mount and points at mount yaw + angles[j].
     """
     r = np.asarray(ranges, np.float64)[None, :]
-    sel = used_beams(r, max_range, p)[0]
+    sel = used_beams(r, max_range, p, scan)[0]
     rr = r[0, sel]
     rows = ob.beam_rows(len(rr), kind=ob.KIND_LINE, slot=slot, mount=_mounts(mount, angles, sel), rng=rr,
                         sigma=p.sigma + p.sigma_per_m * rr, half=0.0, lines=1, free_w=p.free_weight,
@@ -126,7 +128,7 @@ def scan_rows(ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray, max_ran
                         uniform=p.outlier_density if p.outlier_density > 0 else 1.0 / max_range)
     if p.no_return_range <= 0:
         return rows
-    free = no_return_beams(r, max_range, p)[0]
+    free = no_return_beams(r, max_range, p, scan)[0]
     free_rows = ob.beam_rows(int(free.sum()), kind=ob.KIND_FREE, slot=slot, mount=_mounts(mount, angles, free),
                              rng=p.no_return_range, lines=1, free_w=p.free_weight, eps=p.outlier)
     return np.concatenate([rows, free_rows])
@@ -141,19 +143,24 @@ def _mounts(mount: np.ndarray, angles: np.ndarray, sel: np.ndarray) -> np.ndarra
     return out
 
 
-def no_return_beams(ranges: np.ndarray, max_range: float, p: LaserParams) -> np.ndarray:
+def no_return_beams(ranges: np.ndarray, max_range: float, p: LaserParams, first_scan: int = 0) -> np.ndarray:
     """Boolean mask (K, B) of the no-return readings used as free space (``laser.no_return_range``
-    > 0): every beam_step-th beam at or beyond the no-return threshold."""
+    > 0): every beam_step-th beam (as ``used_beams``) at or beyond the no-return threshold."""
     r = np.asarray(ranges, np.float64)
     if p.no_return_range <= 0:
         return np.zeros(r.shape, bool)
-    return _on_beam_step(r.shape, p.beam_step) & np.isfinite(r) & (r >= max_range)
+    return _on_beam_step(r.shape, p, first_scan) & np.isfinite(r) & (r >= max_range)
 
 
-def _on_beam_step(shape: tuple[int, int], beam_step: int) -> np.ndarray:
-    """Boolean mask (K, B): True on every ``beam_step``-th beam of every scan."""
+def _on_beam_step(shape: tuple[int, int], p: LaserParams, first_scan: int) -> np.ndarray:
+    """Boolean mask (K, B): True on every ``beam_step``-th beam of every scan, from beam 0, or
+    (``rotate_beams``) from beam (first_scan + k) mod beam_step on row k."""
     keep = np.zeros(shape, bool)
-    keep[:, ::beam_step] = True
+    if not p.rotate_beams:
+        keep[:, ::p.beam_step] = True
+        return keep
+    for k in range(shape[0]):
+        keep[k, (first_scan + k) % p.beam_step::p.beam_step] = True
     return keep
 
 

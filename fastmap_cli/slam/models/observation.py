@@ -105,12 +105,14 @@ def model_from_params(params, laser: bool = False) -> np.ndarray:
     ``params.sonar.share_stops`` unless ``laser`` (a laser log has no fans). A laser log
     with candidates (``laser.candidates`` > 1) scores in ``laser.cull_passes`` passes and
     culls at ``laser.cull`` (tempered, so ``laser.cull / laser.likelihood_power`` in log
-    likelihood); the flat filter never culls (its particles carry their weights on)."""
+    likelihood); the flat filter never culls (its particles carry their weights on). A laser
+    log's cell prior (``model.tweak_d``, ``tweak_h``) is weighted by ``laser.prior_weight``."""
     m = params.model
     if laser:
         lp = params.laser
         cands = lp.candidates > 1
-        return model_vector(m.tweak_d, m.tweak_h, m.k_sigma, m.tau_max, m.robust_update, False,
+        w = lp.prior_weight
+        return model_vector(m.tweak_d * w, m.tweak_h * w, m.k_sigma, m.tau_max, m.robust_update, False,
                             passes=lp.cull_passes if cands else 1, cull=lp.cull / lp.likelihood_power if cands else 0.0,
                             quick_window=lp.cull_window)
     return model_vector(m.tweak_d, m.tweak_h, m.k_sigma, m.tau_max, m.robust_update, params.sonar.share_stops)

@@ -1,0 +1,58 @@
+"""The original DP-SLAM's loop5 trajectory as a yardstick for fastmap's loop5 scores.
+
+``dpslam_loop5_trajectory.csv`` (beside this file) holds the laser poses that DP-SLAM 0.1.1,
+as shipped, gives the scans of its own loop5.log. ``reference_poses`` turns them into the
+robot-centre poses of a loop5 job's scans, in the job's odometry frame, so that
+``outputs.laser_scores`` scores them exactly as it scores a fastmap run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fastmap_cli.kinematics import wrap_angle
+
+TRAJECTORY = Path(__file__).with_name("dpslam_loop5_trajectory.csv")
+
+
+def read_trajectory(path: Path = TRAJECTORY) -> tuple[np.ndarray, np.ndarray]:
+    """(scan indices (M,) int, laser poses (M, 3) m / rad) from a ``scan_index,x,y,theta`` CSV."""
+    lines = [ln for ln in Path(path).read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    rows = np.loadtxt(lines[1:], delimiter=",", ndmin=2)       # lines[0]: the column names
+    return rows[:, 0].astype(np.int64), rows[:, 1:4]
+
+
+def reference_poses(odometry: np.ndarray, mount_x: float, path: Path = TRAJECTORY) -> np.ndarray:
+    """(K, 3) robot-centre poses for a log's K scans, whose raw odometry (K, 3) is given.
+
+    The laser poses become centre poses (the laser sits ``mount_x`` m ahead of the centre);
+    the whole path is moved rigidly so that its first pose is the odometry's; a scan that
+    DP-SLAM skipped gets the pose of the scan before it moved by the odometry between them.
+    """
+    odometry = np.asarray(odometry, np.float64)
+    idx, lp = read_trajectory(path)
+    if idx.max() >= len(odometry):
+        raise ValueError(f"{path}: scan {idx.max()} beyond the log's {len(odometry)} scans")
+    centre = lp.copy()
+    centre[:, 0] -= mount_x * np.cos(lp[:, 2])
+    centre[:, 1] -= mount_x * np.sin(lp[:, 2])
+    k0 = idx[0]
+    turn = odometry[k0, 2] - centre[0, 2]
+    c, s = np.cos(turn), np.sin(turn)
+    rel = centre[:, :2] - centre[0, :2]
+    out = np.full((len(odometry), 3), np.nan)
+    out[idx, 0] = odometry[k0, 0] + c * rel[:, 0] - s * rel[:, 1]
+    out[idx, 1] = odometry[k0, 1] + s * rel[:, 0] + c * rel[:, 1]
+    out[idx, 2] = centre[:, 2] + turn
+    for k in range(len(odometry)):
+        if np.isnan(out[k, 0]):
+            j = k - 1 if k > 0 else k0
+            step = odometry[k] - odometry[j]
+            cj, sj = np.cos(odometry[j, 2]), np.sin(odometry[j, 2])
+            ahead, left = cj * step[0] + sj * step[1], -sj * step[0] + cj * step[1]
+            ct, st = np.cos(out[j, 2]), np.sin(out[j, 2])
+            out[k] = [out[j, 0] + ct * ahead - st * left, out[j, 1] + st * ahead + ct * left, out[j, 2] + step[2]]
+    out[:, 2] = wrap_angle(out[:, 2])
+    return out
