@@ -90,6 +90,20 @@ def test_noise_is_proportional_to_the_motion():
     assert spreads[1] == pytest.approx(math.sqrt(2) * 0.02, rel=0.05)
 
 
+def test_spin_floors_widen_only_a_turn_on_the_spot():
+    p = OdometryParams(spin_rotation_sigma=0.05, spin_translation_sigma=0.02)
+    base = OdometryParams()
+    start = np.zeros((20000, 3))
+    spin = np.array([0.0, 0.0, -0.12])          # 7 degrees on the spot
+    moved = od.sample_cdt(start, spin, np.random.default_rng(3), p)
+    assert np.std(moved[:, 2]) == pytest.approx(0.05, rel=0.05)
+    assert np.std(moved[:, 0]) == pytest.approx(0.02, rel=0.05)
+    assert np.std(od.sample_cdt(start, spin, np.random.default_rng(3), base)[:, 2]) < 0.02
+    for drive in (np.array([0.0, 0.1, 0.0]), np.array([0.05, 0.1, 0.1])):   # driving: the usual floors
+        assert np.array_equal(od.sample_cdt(start, drive, np.random.default_rng(3), p),
+                              od.sample_cdt(start, drive, np.random.default_rng(3), base))
+
+
 def test_sampling_is_seeded():
     d = np.array([0.1, 0.4, -0.2])
     a = od.sample_motion(np.zeros((50, 3)), d, np.random.default_rng(7), OdometryParams())

@@ -223,6 +223,10 @@ class OdometryParams:
     cdt_c_sigma_t: float = 2.2992 / 35.0
     cdt_t_sigma_d: float = 0.0008 * 35.0
     cdt_t_sigma_t: float = 0.1405
+    # a turn on the spot (cdt only; odometry |d| < 1 cm and |t| > 0.02 rad in the step): these floors
+    # replace min_translation_sigma / min_rotation_sigma for that step (0 = the usual floors)
+    spin_translation_sigma: float = 0.0
+    spin_rotation_sigma: float = 0.0
     drift_distance_sigma: float = 0.0  # per-particle calibration of d and t (cdt only; 0 = off)
     drift_turn_sigma: float = 0.0
 

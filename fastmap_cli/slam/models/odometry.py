@@ -18,6 +18,9 @@ import numpy as np
 from fastmap_cli.kinematics import wrap_angle
 from fastmap_cli.slam.params import OdometryParams
 
+SPIN_DISTANCE = 0.01   # m: a step that moves less than this ...
+SPIN_TURN = 0.02       # rad: ... and turns more than this is a turn on the spot (``spin_*`` floors)
+
 
 def odometry_delta(prev, cur) -> np.ndarray:
     """(rot1, trans, rot2) (rad, m, rad) taking pose prev (3,) to cur (3,).
@@ -96,9 +99,12 @@ def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryPa
         d = d * drift[:, 0]
         t = t * drift[:, 1]
     z = rng.standard_normal((n, 3))
-    sc = np.maximum(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, p.min_translation_sigma)
-    sd = np.maximum(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, p.min_translation_sigma)
-    st = np.maximum(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, p.min_rotation_sigma)
+    floor_xy, floor_t = p.min_translation_sigma, p.min_rotation_sigma
+    if ad < SPIN_DISTANCE and at > SPIN_TURN:
+        floor_xy, floor_t = max(floor_xy, p.spin_translation_sigma), max(floor_t, p.spin_rotation_sigma)
+    sc = np.maximum(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, floor_xy)
+    sd = np.maximum(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, floor_xy)
+    st = np.maximum(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, floor_t)
     c = p.cdt_c_per_d * d + p.cdt_c_per_t * t + sc * z[:, 0]
     dd = p.cdt_d_per_d * d + p.cdt_d_per_t * t + sd * z[:, 1]
     tt = p.cdt_t_per_d * d + p.cdt_t_per_t * t + st * z[:, 2]

@@ -1,0 +1,68 @@
+"""Picture: a fastmap loop5 run's trajectory next to the original DP-SLAM's, mapped alike.
+
+    python benchmarks/loop5_vs_dpslam.py loop5.mcap RUN_DIR OUT.png
+
+Both maps are the scores' map (``outputs.laser_scores``): one noise-free particle writing
+every scan at the trajectory's poses, so the two pictures differ only by the trajectories.
+Left: RUN_DIR/result.mcap's estimate; right: DP-SLAM 0.1.1's stored trajectory
+(``fastmap_cli/slam/dpslam_loop5_trajectory.csv``). Prints both trajectories' scores.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from fastmap_cli.log import LogReader
+from fastmap_cli.render import render_map_png
+from fastmap_cli.slam import consistency as cs
+from fastmap_cli.slam import inputs, outputs
+from fastmap_cli.slam.dpslam_reference import reference_poses
+from fastmap_cli.slam.params import SlamParams
+
+
+def run_trajectory(run_dir: Path) -> np.ndarray:
+    msg = LogReader(run_dir / "result.mcap").read_topic("/slam/trajectory")[0][1]
+    return np.array([[p["position"]["x"], p["position"]["y"],
+                      2 * math.atan2(p["orientation"]["z"], p["orientation"]["w"])] for p in msg["poses"]])
+
+
+def main(log: str, run_dir: str, out: str) -> None:
+    params = SlamParams(particles=50).with_overrides(["laser.prior_weight=1"])
+    job = inputs.load_job(log, params)
+    trajectories = {"fastmap": run_trajectory(Path(run_dir)),
+                    "DP-SLAM 0.1.1": reference_poses(job.reference, float(job.data.mount[0]))}
+    geo = job.geometry
+    panels = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, (name, poses) in enumerate(trajectories.items()):
+            s = outputs.laser_scores(job, params, poses)
+            loop = s["loop"] or {}
+            title = (f"{name}: scan consistency {s['scan_consistency']:.3f}, loop closure offset "
+                     f"{loop.get('closure_offset_m', float('nan')):.2f} m")
+            print(title)
+            beams = [it.beams for it in job.iterations]
+            occ = cs.trajectory_map(poses, beams, geo, job.model)
+            png = Path(tmp) / f"{k}.png"
+            render_map_png(png, occ, geo.origin, geo.resolution, title=title,
+                           trajectories={"estimate": poses})
+            panels.append(Image.open(png).convert("RGB"))
+    h = max(p.height for p in panels)
+    sheet = Image.new("RGB", (sum(p.width for p in panels), h), "white")
+    x = 0
+    for p in panels:
+        sheet.paste(p, (x, 0))
+        x += p.width
+    sheet.thumbnail((2400, 1400))
+    sheet.save(out)
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 4:
+        sys.exit(__doc__)
+    main(*sys.argv[1:])
