@@ -48,7 +48,7 @@ UNITS: dict[str, str] = {
     "hierarchy.segment": "iterations (0: one level)", "hierarchy.particles": "particles",
     "hierarchy.candidates": "poses per particle", "hierarchy.likelihood_power": "exponent",
     "hierarchy.beam_step": "readings", "hierarchy.sigma_xy": "m per segment",
-    "hierarchy.sigma_theta": "rad per segment",
+    "hierarchy.sigma_theta": "rad per segment", "hierarchy.replay": "share of a segment",
 }
 
 # Name conventions, tried in order: (suffix or word in the name, unit).

@@ -165,6 +165,37 @@ def test_two_levels_give_a_whole_trajectory_and_a_map(logs, tmp_path):
     assert topics.count("/slam/pose") == 20 and "/slam/map" in topics
 
 
+def test_two_levels_without_replay_give_the_results_of_before(logs, tmp_path):
+    """hierarchy.replay=0: each segment's map starts empty, as before the replay existed."""
+    p = SlamParams(particles=5, seed=2, resolution=0.1).with_overrides(
+        ["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3", "hierarchy.replay=0"])
+    run_slam(logs["excerpt"], p, tmp_path / "two")
+    assert digest(tmp_path / "two" / "result.mcap") == "52b510845e8c4ebfcc0296b753ac4d18d4b47dea8f3bd3124bfc51e39ca619c1"
+    run_slam(logs["excerpt"], p.with_overrides(["hierarchy.replay=0.5"]), tmp_path / "replay")
+    assert digest(tmp_path / "replay" / "result.mcap") != digest(tmp_path / "two" / "result.mcap")
+
+
+def test_replay_writes_the_last_scans_as_one_particle_at_those_poses_would(logs):
+    """A new segment's map after the replay holds, for every particle, what one particle
+    writing the replayed scans at their poses holds (consistency.trajectory_map)."""
+    from fastmap_cli.slam import consistency as cs
+    from fastmap_cli.slam.inputs import load_job
+    from fastmap_cli.slam.run import new_map, replay_segment
+    from fastmap_cli.slam.sharedmap import occupancy
+
+    p = SlamParams(particles=4, seed=1, resolution=0.1)
+    job = load_job(logs["excerpt"], p)
+    its = job.iterations[:6]
+    poses = job.reference[:6] + np.array([0.05, -0.02, 0.01])     # any poses will do
+    slots = np.concatenate([poses, poses])                           # 1 slot per scan, then the ends
+    m = new_map(job, 4, p)
+    replay_segment(m, its, slots, 0.5)
+    want = cs.trajectory_map(poses[3:], [it.beams for it in its[3:]], job.geometry, job.model)
+    for j in range(4):
+        np.testing.assert_array_equal(occupancy.particle_occupancy(m, j), want)
+    assert np.isfinite(want).sum() > 100
+
+
 def test_segment_paths_move_rigidly_with_their_frame():
     from fastmap_cli.slam.filters.hierarchy import compose, relative
 

@@ -239,7 +239,8 @@ class HierarchyParams:
     ``particles`` / ``candidates``: the high level's; ``likelihood_power``: its tempering (a
     step scores a whole segment's readings); ``beam_step``: every k-th reading of the segment
     is scored at the high level; ``sigma_xy`` (m), ``sigma_theta`` (rad): the random rigid
-    error each candidate path gets, the drift between segments.
+    error each candidate path gets, the drift between segments; ``replay``: the share of the
+    last segment's readings written into a new segment's low-level map first.
     """
 
     segment: int = 0
@@ -249,6 +250,8 @@ class HierarchyParams:
     beam_step: int = 3
     sigma_xy: float = 0.03
     sigma_theta: float = 0.01
+    replay: float = 0.5       # share of the last segment's readings a new segment's map starts with
+                              # (at the high level's best path, as DP-SLAM's LowSlam); 0: an empty map
 
 
 @dataclass
@@ -333,7 +336,7 @@ class SlamParams:
             raise UserError("--set", f"model.readings: must be 'latest' or 'all' (got {self.model.readings!r})")
         checks = {
             "model.tweak_d": self.model.tweak_d > 0, "model.tweak_h": self.model.tweak_h > 0,
-            "laser.prior_weight": self.laser.prior_weight > 0,
+            "laser.prior_weight": self.laser.prior_weight > 0, "hierarchy.replay": self.hierarchy.replay <= 1,
             "model.k_sigma": self.model.k_sigma > 0, "sonar.fan_lines": 1 <= self.sonar.fan_lines <= 64,
             "map.fade": 0 < self.map.fade <= 1,
             "motion.stall_probability": self.motion.stall_probability <= 1,

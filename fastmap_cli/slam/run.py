@@ -114,8 +114,11 @@ def run_two_level(job, params: SlamParams, loop: Loop, out):
     ends: list[int] = []
     for s0 in range(0, len(job.iterations), hp.segment):
         its = job.iterations[s0:s0 + hp.segment]
-        start = high.poses[high.best_index()].copy()
+        best = high.best_index()
+        start = high.poses[best].copy()
         low_map = new_map(job, params.particles, params, loop.threads)
+        if hp.replay > 0 and ends:
+            replay_segment(low_map, job.iterations[s0 - ends[-1]:s0], high.hist_slots[-1][best], hp.replay)
         low = ParticleFilter(low_map, start, loop.rng, job.motion, job.filter_params, keep_slots=True)
         loop.run(low, low_map, its, s0, out)
         t0 = time.perf_counter()
@@ -135,6 +138,22 @@ def run_two_level(job, params: SlamParams, loop: Loop, out):
         return np.concatenate(parts[::-1])
 
     return high, high_map, lineage_of
+
+
+def replay_segment(low_map: SharedMap, its: list[Iteration], slots: np.ndarray, share: float) -> None:
+    """Write the last ``share`` of the previous segment's readings into a new low-level map,
+    at the slot poses ``slots`` (sum of S + len(its), 3) the high level's best particle gave
+    them, as one lineage all particles descend from (DP-SLAM's LowSlam replays the second
+    half of the last segment: the first scans of a segment then localise against them)."""
+    first = len(its) - int(round(share * len(its)))
+    offset = sum(len(it.taus) for it in its[:first])
+    zero = np.zeros(1, np.int64)
+    for it in its[first:]:
+        s = len(it.taus)
+        pose = np.ascontiguousarray(slots[offset:offset + s][None], np.float64)
+        offset += s
+        _, best, inlier = low_map.evaluate(pose, it.beams, zero)
+        low_map.commit(np.zeros(low_map.n, np.int64), pose, it.beams, best, inlier, zero)
 
 
 def segment_iteration(its: list[Iteration], beam_step: int) -> Iteration:
