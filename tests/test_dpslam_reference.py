@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 
 from fastmap_cli.slam import accuracy
-from fastmap_cli.slam.dpslam_reference import read_trajectory, reference_poses
+from fastmap_cli.slam.dpslam_reference import FLAT_TRAJECTORY, TRAJECTORY, read_trajectory, reference_poses
 
 
-def test_the_stored_trajectory_is_loop5s_whole_run():
-    idx, poses = read_trajectory()
+@pytest.mark.parametrize("path", [TRAJECTORY, FLAT_TRAJECTORY])
+def test_the_stored_trajectories_are_loop5s_whole_run(path):
+    idx, poses = read_trajectory(path)
     assert idx[0] == 0 and idx[-1] == 550 and np.all(np.diff(idx) > 0) and len(idx) == 531
     assert np.allclose(poses[0], [0.0, 0.0, 0.001])
     length = np.hypot(*np.diff(poses[:, :2], axis=0).T).sum()

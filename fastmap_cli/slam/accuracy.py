@@ -280,21 +280,26 @@ def run_accuracy(workdir: Path, seeds: tuple[int, ...], full: bool = False, loop
             progress(f"[{k + 1}/{len(cases)}] {case.label}, seeds {','.join(map(str, case.seeds))}")
         rows.append(run_case(case, workdir, loop5_text, progress))
     if loop5_text is not None:
-        rows.append(reference_row(_loop5_log(workdir, loop5_text)))
+        from fastmap_cli.slam import dpslam_reference as ref
+
+        log = _loop5_log(workdir, loop5_text)
+        rows.append(reference_row(log, ref.TRAJECTORY,
+                                  "loop5 original DP-SLAM 0.1.1, as shipped (two levels, 50 + 50)"))
+        rows.append(reference_row(log, ref.FLAT_TRAJECTORY, "loop5 original DP-SLAM 0.1.1, its flat filter (50)"))
     return rows, targets(rows)
 
 
-def reference_row(loop5_log: Path) -> dict:
-    """The original DP-SLAM's loop5 trajectory, scored as the loop5 rows are (no run: its poses
-    are stored, ``dpslam_reference``)."""
+def reference_row(loop5_log: Path, trajectory: Path, label: str) -> dict:
+    """A stored trajectory of the original DP-SLAM on loop5, scored as the loop5 rows are (no
+    run: its poses are stored, ``dpslam_reference``)."""
     from fastmap_cli.slam import inputs, outputs
     from fastmap_cli.slam.dpslam_reference import reference_poses
 
     params = SlamParams(particles=LOOP5_PARTICLES)
     job = inputs.load_job(loop5_log, params)
-    scores = outputs.laser_scores(job, params, reference_poses(job.reference, float(job.data.mount[0])))
+    scores = outputs.laser_scores(job, params, reference_poses(job.reference, float(job.data.mount[0]), trajectory))
     loop = scores["loop"] or {}
-    return {"case": "loop5 original DP-SLAM 0.1.1 (50 + 50 particles, its stored trajectory)", "kind": "reference",
+    return {"case": label, "kind": "reference",
             "diverged": [], "scan_consistency": scores["scan_consistency"],
             "closure_score": loop.get("closure_score"), "closure_offset_m": loop.get("closure_offset_m"),
             "closure_across_m": loop.get("closure_across_m"), "closure_along_m": loop.get("closure_along_m")}

@@ -1,7 +1,8 @@
 """The original DP-SLAM's loop5 trajectory as a yardstick for fastmap's loop5 scores.
 
 ``dpslam_loop5_trajectory.csv`` (beside this file) holds the laser poses that DP-SLAM 0.1.1,
-as shipped, gives the scans of its own loop5.log. ``reference_poses`` turns them into the
+as shipped (two levels), gives the scans of its own loop5.log; ``dpslam_loop5_flat_trajectory.csv``
+those of its flat filter alone (one level, otherwise as shipped). ``reference_poses`` turns them into the
 robot-centre poses of a loop5 job's scans, in the job's odometry frame, so that
 ``outputs.laser_scores`` scores them exactly as it scores a fastmap run.
 """
@@ -14,7 +15,8 @@ import numpy as np
 
 from fastmap_cli.kinematics import wrap_angle
 
-TRAJECTORY = Path(__file__).with_name("dpslam_loop5_trajectory.csv")
+TRAJECTORY = Path(__file__).with_name("dpslam_loop5_trajectory.csv")            # as shipped: two levels
+FLAT_TRAJECTORY = Path(__file__).with_name("dpslam_loop5_flat_trajectory.csv")  # its flat filter alone
 
 
 def read_trajectory(path: Path = TRAJECTORY) -> tuple[np.ndarray, np.ndarray]:
