@@ -2,8 +2,9 @@
 
     python benchmarks/loop5_vs_dpslam.py loop5.mcap RUN_DIR OUT.png
 
-Both maps are the scores' map (``outputs.laser_scores``): one noise-free particle writing
-every scan at the trajectory's poses, so the two pictures differ only by the trajectories.
+Both maps are the scores' map (``outputs.laser_scores``: prior at full weight, fixed beams):
+one noise-free particle writing every scan at the trajectory's poses, so the two pictures
+differ only by the trajectories.
 Left: RUN_DIR/result.mcap's estimate; right: DP-SLAM 0.1.1's stored trajectory
 (``fastmap_cli/slam/dpslam_loop5_trajectory.csv``). Prints both trajectories' scores.
 """
@@ -20,7 +21,6 @@ from PIL import Image
 
 from fastmap_cli.log import LogReader
 from fastmap_cli.render import render_map_png
-from fastmap_cli.slam import consistency as cs
 from fastmap_cli.slam import inputs, outputs
 from fastmap_cli.slam.dpslam_reference import reference_poses
 from fastmap_cli.slam.params import SlamParams
@@ -33,7 +33,7 @@ def run_trajectory(run_dir: Path) -> np.ndarray:
 
 
 def main(log: str, run_dir: str, out: str) -> None:
-    params = SlamParams(particles=50).with_overrides(["laser.prior_weight=1"])
+    params = SlamParams(particles=50)
     job = inputs.load_job(log, params)
     trajectories = {"fastmap": run_trajectory(Path(run_dir)),
                     "DP-SLAM 0.1.1": reference_poses(job.reference, float(job.data.mount[0]))}
@@ -46,10 +46,8 @@ def main(log: str, run_dir: str, out: str) -> None:
             title = (f"{name}: scan consistency {s['scan_consistency']:.3f}, loop closure offset "
                      f"{loop.get('closure_offset_m', float('nan')):.2f} m")
             print(title)
-            beams = [it.beams for it in job.iterations]
-            occ = cs.trajectory_map(poses, beams, geo, job.model)
             png = Path(tmp) / f"{k}.png"
-            render_map_png(png, occ, geo.origin, geo.resolution, title=title,
+            render_map_png(png, s["map"], geo.origin, geo.resolution, title=title,
                            trajectories={"estimate": poses})
             panels.append(Image.open(png).convert("RGB"))
     h = max(p.height for p in panels)

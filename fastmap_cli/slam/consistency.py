@@ -29,11 +29,7 @@ def trajectory_map(poses: np.ndarray, beams_per_scan: list[np.ndarray], geo: Gri
                    model: np.ndarray) -> np.ndarray:
     """Occupancy (ny, nx) of the map written by one particle at poses (K, 3), scan k at poses[k]."""
     m = SharedMap(1, geo, model)
-    idx = np.zeros(1, np.int64)
-    for k, beams in enumerate(beams_per_scan):
-        slots = np.asarray(poses[k], np.float64).reshape(1, 1, 3)
-        _, best, inlier = m.evaluate(slots, beams)
-        m.commit(idx, slots, beams, best, inlier)
+    m.write_path(np.asarray(poses, np.float64)[:, None, :], beams_per_scan)
     return occupancy.particle_occupancy(m, 0)
 
 

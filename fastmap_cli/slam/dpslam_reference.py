@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from fastmap_cli.kinematics import wrap_angle
+from fastmap_cli.slam.filters.hierarchy import compose, relative
+from fastmap_cli.slam.metrics import align_start
 
 TRAJECTORY = Path(__file__).with_name("dpslam_loop5_trajectory.csv")            # as shipped: two levels
 FLAT_TRAJECTORY = Path(__file__).with_name("dpslam_loop5_flat_trajectory.csv")  # its flat filter alone
@@ -40,21 +42,10 @@ def reference_poses(odometry: np.ndarray, mount_x: float, path: Path = TRAJECTOR
     centre = lp.copy()
     centre[:, 0] -= mount_x * np.cos(lp[:, 2])
     centre[:, 1] -= mount_x * np.sin(lp[:, 2])
-    k0 = idx[0]
-    turn = odometry[k0, 2] - centre[0, 2]
-    c, s = np.cos(turn), np.sin(turn)
-    rel = centre[:, :2] - centre[0, :2]
     out = np.full((len(odometry), 3), np.nan)
-    out[idx, 0] = odometry[k0, 0] + c * rel[:, 0] - s * rel[:, 1]
-    out[idx, 1] = odometry[k0, 1] + s * rel[:, 0] + c * rel[:, 1]
-    out[idx, 2] = centre[:, 2] + turn
-    for k in range(len(odometry)):
-        if np.isnan(out[k, 0]):
-            j = k - 1 if k > 0 else k0
-            step = odometry[k] - odometry[j]
-            cj, sj = np.cos(odometry[j, 2]), np.sin(odometry[j, 2])
-            ahead, left = cj * step[0] + sj * step[1], -sj * step[0] + cj * step[1]
-            ct, st = np.cos(out[j, 2]), np.sin(out[j, 2])
-            out[k] = [out[j, 0] + ct * ahead - st * left, out[j, 1] + st * ahead + ct * left, out[j, 2] + step[2]]
+    out[idx] = align_start(centre, odometry[idx[0]])
+    for k in np.flatnonzero(np.isnan(out[:, 0])):
+        j = k - 1 if k > 0 else idx[0]
+        out[k] = compose(out[j][None], relative(odometry[j], odometry[k])[None, None])[0, 0]
     out[:, 2] = wrap_angle(out[:, 2])
     return out

@@ -211,8 +211,9 @@ def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> d
 
 
 def laser_scores(job, params: SlamParams, poses: np.ndarray, loop: bool = True) -> dict:
-    """Scan consistency and (``loop``) loop closure of a laser job's trajectory ``poses``
-    (K, 3), robot centre, m / rad, one pose per scan. The scores' map keeps the cell prior at
+    """Scan consistency, the map it is scored on (``map``, occupancy (ny, nx)) and (``loop``)
+    loop closure of a laser job's trajectory ``poses`` (K, 3), robot centre, m / rad, one pose
+    per scan. The scores' map keeps the cell prior at
     full weight whatever ``laser.prior_weight`` the filter ran with, so that a trajectory has
     one score, whichever filter (or program) made it; for the same reason it uses the same
     beams of every scan (``rotate_beams`` off)."""
@@ -228,7 +229,8 @@ def laser_scores(job, params: SlamParams, poses: np.ndarray, loop: bool = True) 
     def ends(idx=slice(None)):
         return laser.endpoints(poses[idx], log.ranges[idx], log.angles, log.mount, used[idx])
 
-    out = {"scan_consistency": cs.scan_consistency(poses, beams, ends(), geo, metric, thr)[0]}
+    score, occ = cs.scan_consistency(poses, beams, ends(), geo, metric, thr)
+    out = {"scan_consistency": score, "map": occ}
     if loop:
         out["loop"] = cs.loop_closure(poses, beams, ends, geo, metric, thr) or None
     return out

@@ -146,14 +146,9 @@ def replay_segment(low_map: SharedMap, its: list[Iteration], slots: np.ndarray, 
     them, as one lineage all particles descend from (DP-SLAM's LowSlam replays the second
     half of the last segment: the first scans of a segment then localise against them)."""
     first = len(its) - int(round(share * len(its)))
-    offset = sum(len(it.taus) for it in its[:first])
-    zero = np.zeros(1, np.int64)
-    for it in its[first:]:
-        s = len(it.taus)
-        pose = np.ascontiguousarray(slots[offset:offset + s][None], np.float64)
-        offset += s
-        _, best, inlier = low_map.evaluate(pose, it.beams, zero)
-        low_map.commit(np.zeros(low_map.n, np.int64), pose, it.beams, best, inlier, zero)
+    bounds = np.cumsum([0] + [len(it.taus) for it in its])
+    low_map.write_path([slots[bounds[k]:bounds[k + 1]] for k in range(first, len(its))],
+                       [it.beams for it in its[first:]])
 
 
 def segment_iteration(its: list[Iteration], beam_step: int) -> Iteration:

@@ -155,13 +155,9 @@ def no_return_beams(ranges: np.ndarray, max_range: float, p: LaserParams, first_
 def _on_beam_step(shape: tuple[int, int], p: LaserParams, first_scan: int) -> np.ndarray:
     """Boolean mask (K, B): True on every ``beam_step``-th beam of every scan, from beam 0, or
     (``rotate_beams``) from beam (first_scan + k) mod beam_step on row k."""
-    keep = np.zeros(shape, bool)
-    if not p.rotate_beams:
-        keep[:, ::p.beam_step] = True
-        return keep
-    for k in range(shape[0]):
-        keep[k, (first_scan + k) % p.beam_step::p.beam_step] = True
-    return keep
+    k, b = shape
+    first = (first_scan + np.arange(k)) if p.rotate_beams else np.zeros(k, np.int64)
+    return (np.arange(b)[None, :] - first[:, None]) % p.beam_step == 0
 
 
 def endpoints(poses: np.ndarray, ranges: np.ndarray, angles: np.ndarray, mount: np.ndarray,

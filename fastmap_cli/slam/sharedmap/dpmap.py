@@ -157,6 +157,16 @@ class SharedMap:
         if (top - live) * 4 > top and top - live > (1 << 16):
             g.compact(self.tables, self.tree[5], self.pool, self.gstate, self.fheads)
 
+    def write_path(self, slot_poses, beams_per_step) -> None:
+        """Write readings as particle 0 at known poses, one commit per step, every particle
+        inheriting the result: step k's beams at its slot poses ``slot_poses[k]`` (S, 3)."""
+        zero = np.zeros(1, np.int64)
+        every = np.zeros(self.n, np.int64)
+        for slots, beams in zip(slot_poses, beams_per_step):
+            pose = np.ascontiguousarray(np.reshape(slots, (1, -1, 3)), np.float64)
+            _, best, inlier = self.evaluate(pose, beams, zero)
+            self.commit(every, pose, beams, best, inlier, zero)
+
     def _threaded(self, m: int, beams: np.ndarray) -> bool:
         """Whether m poses' (or survivors') readings are worth the threads (then set them):
         at least ``min_parallel_cells`` cells to read or write, and ``VIEW_COPIES`` times
