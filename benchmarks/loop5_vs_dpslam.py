@@ -1,12 +1,13 @@
 """Picture: a fastmap loop5 run's trajectory next to the original DP-SLAM's, mapped alike.
 
-    python benchmarks/loop5_vs_dpslam.py loop5.mcap RUN_DIR OUT.png
+    python benchmarks/loop5_vs_dpslam.py loop5.mcap RUN_DIR OUT.png [REFERENCE.csv]
 
 Both maps are the scores' map (``outputs.laser_scores``: prior at full weight, fixed beams):
 one noise-free particle writing every scan at the trajectory's poses, so the two pictures
 differ only by the trajectories.
-Left: RUN_DIR/result.mcap's estimate; right: DP-SLAM 0.1.1's stored trajectory
-(``fastmap_cli/slam/dpslam_loop5_trajectory.csv``). Prints both trajectories' scores.
+Left: RUN_DIR/result.mcap's estimate (or, for a ``.csv``, another stored DP-SLAM trajectory); right:
+DP-SLAM 0.1.1's stored trajectory (``fastmap_cli/slam/dpslam_loop5_trajectory.csv``, or REFERENCE.csv).
+Prints both trajectories' scores.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from PIL import Image
 from fastmap_cli.log import LogReader
 from fastmap_cli.render import render_map_png
 from fastmap_cli.slam import inputs, outputs
-from fastmap_cli.slam.dpslam_reference import reference_poses
+from fastmap_cli.slam.dpslam_reference import TRAJECTORY, reference_poses
 from fastmap_cli.slam.params import SlamParams
 
 
@@ -32,11 +33,14 @@ def run_trajectory(run_dir: Path) -> np.ndarray:
                       2 * math.atan2(p["orientation"]["z"], p["orientation"]["w"])] for p in msg["poses"]])
 
 
-def main(log: str, run_dir: str, out: str) -> None:
+def main(log: str, run_dir: str, out: str, reference: str = str(TRAJECTORY)) -> None:
     params = SlamParams(particles=50)
     job = inputs.load_job(log, params)
-    trajectories = {"fastmap": run_trajectory(Path(run_dir)),
-                    "DP-SLAM 0.1.1": reference_poses(job.reference, float(job.data.mount[0]))}
+    mount = float(job.data.mount[0])
+    left = (("DP-SLAM 0.1.1 " + Path(run_dir).stem, reference_poses(job.reference, mount, Path(run_dir)))
+            if run_dir.endswith(".csv") else ("fastmap", run_trajectory(Path(run_dir))))
+    trajectories = {left[0]: left[1],
+                    "DP-SLAM 0.1.1 " + Path(reference).stem: reference_poses(job.reference, mount, Path(reference))}
     geo = job.geometry
     panels = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -61,6 +65,6 @@ def main(log: str, run_dir: str, out: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 4:
+    if len(sys.argv) not in (4, 5):
         sys.exit(__doc__)
     main(*sys.argv[1:])

@@ -6,10 +6,15 @@ import numpy as np
 import pytest
 
 from fastmap_cli.slam import accuracy
-from fastmap_cli.slam.dpslam_reference import FLAT_TRAJECTORY, TRAJECTORY, read_trajectory, reference_poses
+from fastmap_cli.slam.dpslam_reference import (
+    FLAT_TRAJECTORY,
+    SEEDED_TRAJECTORIES,
+    read_trajectory,
+    reference_poses,
+)
 
 
-@pytest.mark.parametrize("path", [TRAJECTORY, FLAT_TRAJECTORY])
+@pytest.mark.parametrize("path", [FLAT_TRAJECTORY, *SEEDED_TRAJECTORIES.values()])
 def test_the_stored_trajectories_are_loop5s_whole_run(path):
     idx, poses = read_trajectory(path)
     assert idx[0] == 0 and idx[-1] == 550 and np.all(np.diff(idx) > 0) and len(idx) == 531
@@ -41,3 +46,12 @@ def test_reference_poses_are_centre_poses_in_the_odometry_frame(tmp_path):
 def test_closed_means_the_offset_and_a_score_below_dpslams_own():
     """The closure line's score bound sits below the original DP-SLAM's own 0.49."""
     assert accuracy._closed(0.45, 0.03) and not accuracy._closed(0.45, 0.2) and not accuracy._closed(0.3, 0.03)
+
+
+def test_the_bench_counts_the_seeds_on_which_the_original_closes():
+    def ref(seed, score, offset):
+        return {"case": f"loop5 original DP-SLAM 0.1.1, as shipped, seed {seed}", "kind": "reference", "diverged": [],
+                "closure_score": score, "closure_offset_m": offset}
+    lines = accuracy.targets([ref(1, 0.49, 0.03), ref(3, 0.6, 0.09), ref(9, 0.0, 1.04)])
+    assert any(ln.startswith("(ref)") and "2 of 3" in ln and "1.04" in ln for ln in lines), lines
+    assert not any(ln.startswith(("met", "MISSED")) and "original" in ln for ln in lines)

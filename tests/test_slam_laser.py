@@ -104,6 +104,19 @@ def test_spin_floors_widen_only_a_turn_on_the_spot():
                               od.sample_cdt(start, drive, np.random.default_rng(3), base))
 
 
+def test_spin_turn_scale_replaces_the_turn_drift_only_on_the_spot():
+    p = OdometryParams(spin_t_per_t=1.0)
+    base = OdometryParams()
+    start = np.zeros((20000, 3))
+    spin = np.array([0.0, 0.0, -0.12])
+    assert np.mean(od.sample_cdt(start, spin, np.random.default_rng(3), p)[:, 2]) == pytest.approx(-0.12, rel=0.01)
+    assert np.mean(od.sample_cdt(start, spin, np.random.default_rng(3), base)[:, 2]) == pytest.approx(
+        -0.12 * base.cdt_t_per_t, rel=0.01)
+    drive = np.array([0.05, 0.1, 0.1])
+    assert np.array_equal(od.sample_cdt(start, drive, np.random.default_rng(3), p),
+                          od.sample_cdt(start, drive, np.random.default_rng(3), base))
+
+
 def test_sampling_is_seeded():
     d = np.array([0.1, 0.4, -0.2])
     a = od.sample_motion(np.zeros((50, 3)), d, np.random.default_rng(7), OdometryParams())

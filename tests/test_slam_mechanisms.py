@@ -207,3 +207,19 @@ def test_segment_paths_move_rigidly_with_their_frame():
     turned = compose(np.array([[1.0, -2.0, 0.7 + 0.1]]), rel)
     # the whole path turned by 0.1 rad about the origin: distances to it unchanged
     assert np.allclose(np.hypot(*(turned[0, :, :2] - origin[:2]).T), np.hypot(*(path[0, :, :2] - origin[:2]).T))
+
+
+def test_high_level_sigma_replaces_the_segment_readings_noise(logs):
+    """hierarchy.laser_sigma: the high level scores the segment's readings with that range
+    noise (DP-SLAM's broad high-level model); 0 leaves the low level's."""
+    from fastmap_cli.slam.inputs import load_job
+    from fastmap_cli.slam.models import observation as ob
+    from fastmap_cli.slam.run import segment_iteration
+
+    job = load_job(logs["excerpt"], SlamParams(particles=4, seed=1, resolution=0.1))
+    its = job.iterations[:6]
+    same = segment_iteration(its, 2)
+    broad = segment_iteration(its, 2, 0.41)
+    assert np.all(broad.beams[:, ob.B_SIGMA] == 0.41)
+    assert np.array_equal(np.delete(broad.beams, ob.B_SIGMA, axis=1), np.delete(same.beams, ob.B_SIGMA, axis=1))
+    assert not np.any(same.beams[:, ob.B_SIGMA] == 0.41)

@@ -263,6 +263,11 @@ def targets(rows: list[dict]) -> list[str]:
         elif r["particles"] == 1000:
             say(r["scan_consistency_worst"] >= 0.96,
                 f"loop5 1000p: scan consistency >= 0.96 (worst {r['scan_consistency_worst']:.3f})")
+    seeded = [r for r in rows if r["kind"] == "reference" and ", seed " in r["case"]]
+    if seeded:   # the yardstick, not a target: how reliably the original itself closes loop5
+        closed = [_closed(r["closure_score"], r["closure_offset_m"]) for r in seeded]
+        lines.append(f"(ref)  original DP-SLAM as shipped: loop closed on {sum(closed)} of {len(closed)} of its seeds"
+                     " (offsets " + " ".join(f"{r['closure_offset_m']:.2f}" for r in seeded) + " m)")
     diverged = [(r["case"], s) for r in rows for s in r["diverged"]]
     say(not diverged, "no run diverges" + (f" (diverged: {diverged})" if diverged else ""))
     return lines
@@ -283,8 +288,9 @@ def run_accuracy(workdir: Path, seeds: tuple[int, ...], full: bool = False, loop
         from fastmap_cli.slam import dpslam_reference as ref
 
         log = _loop5_log(workdir, loop5_text)
-        rows.append(reference_row(log, ref.TRAJECTORY,
-                                  "loop5 original DP-SLAM 0.1.1, as shipped (two levels, 50 + 50)"))
+        for seed, path in ref.SEEDED_TRAJECTORIES.items():
+            rows.append(reference_row(log, path,
+                                      f"loop5 original DP-SLAM 0.1.1, as shipped (two levels, 50 + 50), seed {seed}"))
         rows.append(reference_row(log, ref.FLAT_TRAJECTORY, "loop5 original DP-SLAM 0.1.1, its flat filter (50)"))
     return rows, targets(rows)
 

@@ -1,7 +1,8 @@
 """The original DP-SLAM's loop5 trajectory as a yardstick for fastmap's loop5 scores.
 
 ``dpslam_loop5_trajectory.csv`` (beside this file) holds the laser poses that DP-SLAM 0.1.1,
-as shipped (two levels), gives the scans of its own loop5.log; ``dpslam_loop5_flat_trajectory.csv``
+as shipped (two levels), gives the scans of its own loop5.log (``_seedN`` files: the same
+program with its SEED set to N); ``dpslam_loop5_flat_trajectory.csv``
 those of its flat filter alone (one level, otherwise as shipped). ``reference_poses`` turns them into the
 robot-centre poses of a loop5 job's scans, in the job's odometry frame, so that
 ``outputs.laser_scores`` scores them exactly as it scores a fastmap run.
@@ -19,6 +20,10 @@ from fastmap_cli.slam.metrics import align_start
 
 TRAJECTORY = Path(__file__).with_name("dpslam_loop5_trajectory.csv")            # as shipped: two levels
 FLAT_TRAJECTORY = Path(__file__).with_name("dpslam_loop5_flat_trajectory.csv")  # its flat filter alone
+# As shipped, by DP-SLAM's seed (its SEED; the Mersenne Twister it seeds makes every seed odd, so
+# 1, 3, 5, 7, 9 are its first five distinct runs): how reliably the original closes loop5.
+SEEDED_TRAJECTORIES = {1: TRAJECTORY} | {
+    s: Path(__file__).with_name(f"dpslam_loop5_trajectory_seed{s}.csv") for s in (3, 5, 7, 9)}
 
 
 def read_trajectory(path: Path = TRAJECTORY) -> tuple[np.ndarray, np.ndarray]:

@@ -227,6 +227,7 @@ class OdometryParams:
     # replace min_translation_sigma / min_rotation_sigma for that step (0 = the usual floors)
     spin_translation_sigma: float = 0.0
     spin_rotation_sigma: float = 0.0
+    spin_t_per_t: float = 0.0          # > 0: replaces cdt_t_per_t on a turn on the spot
     drift_distance_sigma: float = 0.0  # per-particle calibration of d and t (cdt only; 0 = off)
     drift_turn_sigma: float = 0.0
 
@@ -250,6 +251,7 @@ class HierarchyParams:
     beam_step: int = 3
     sigma_xy: float = 0.03
     sigma_theta: float = 0.01
+    laser_sigma: float = 0.0  # m: > 0 replaces the range noise of the readings the high level scores
     replay: float = 0.5       # share of the last segment's readings a new segment's map starts with
                               # (at the high level's best path, as DP-SLAM's LowSlam); 0: an empty map
 

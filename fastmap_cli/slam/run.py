@@ -126,7 +126,7 @@ def run_two_level(job, params: SlamParams, loop: Loop, out):
         paths = np.stack([np.concatenate([low.path(j), low.lineage(j)]) for j in first])
         weights = np.exp(low.logw[first] - np.max(low.logw[first]))
         high.motion = hierarchy.SegmentMotion(hierarchy.relative(start, paths), weights, hp.sigma_xy, hp.sigma_theta)
-        high.step(segment_iteration(its, hp.beam_step))
+        high.step(segment_iteration(its, hp.beam_step, hp.laser_sigma))
         ends.append(len(its))
         loop.seconds[-1] += time.perf_counter() - t0
 
@@ -151,9 +151,10 @@ def replay_segment(low_map: SharedMap, its: list[Iteration], slots: np.ndarray, 
                        [it.beams for it in its[first:]])
 
 
-def segment_iteration(its: list[Iteration], beam_step: int) -> Iteration:
+def segment_iteration(its: list[Iteration], beam_step: int, sigma: float = 0.0) -> Iteration:
     """One high-level iteration: every ``beam_step``-th reading of the segment, each at its
-    slot among all the segment's slots (then one slot per iteration end, unused by readings)."""
+    slot among all the segment's slots (then one slot per iteration end, unused by readings);
+    ``sigma`` > 0 (m) replaces the readings' range noise (DP-SLAM's high level: 0.41 m)."""
     rows, offset = [], 0
     for it in its:
         b = it.beams.copy()
@@ -161,6 +162,8 @@ def segment_iteration(its: list[Iteration], beam_step: int) -> Iteration:
         rows.append(b)
         offset += len(it.taus)
     beams = np.concatenate(rows)[::beam_step] if rows else ob.beam_rows(0)
+    if sigma > 0:
+        beams[:, ob.B_SIGMA] = sigma
     return Iteration(its[0].t0, its[-1].t1, None, np.zeros(offset + len(its)), np.ascontiguousarray(beams))
 
 

@@ -100,14 +100,17 @@ def sample_cdt(poses: np.ndarray, delta, rng: np.random.Generator, p: OdometryPa
         t = t * drift[:, 1]
     z = rng.standard_normal((n, 3))
     floor_xy, floor_t = p.min_translation_sigma, p.min_rotation_sigma
+    t_per_t = p.cdt_t_per_t
     if ad < SPIN_DISTANCE and at > SPIN_TURN:
         floor_xy, floor_t = max(floor_xy, p.spin_translation_sigma), max(floor_t, p.spin_rotation_sigma)
+        if p.spin_t_per_t > 0:
+            t_per_t = p.spin_t_per_t
     sc = np.maximum(p.cdt_c_sigma_d * ad + p.cdt_c_sigma_t * at, floor_xy)
     sd = np.maximum(p.cdt_d_sigma_d * ad + p.cdt_d_sigma_t * at, floor_xy)
     st = np.maximum(p.cdt_t_sigma_d * ad + p.cdt_t_sigma_t * at, floor_t)
     c = p.cdt_c_per_d * d + p.cdt_c_per_t * t + sc * z[:, 0]
     dd = p.cdt_d_per_d * d + p.cdt_d_per_t * t + sd * z[:, 1]
-    tt = p.cdt_t_per_d * d + p.cdt_t_per_t * t + st * z[:, 2]
+    tt = p.cdt_t_per_d * d + t_per_t * t + st * z[:, 2]
     h0 = poses[:, 2]
     h1 = h0 + tt
     mid = 0.5 * (h0 + h1)
