@@ -154,7 +154,7 @@ class SharedMap:
                              old, new_node, self._held)
         self.node = new_node
         top, live = int(self.gstate[0]), int(self.gstate[2])
-        if (top - live) * 4 > top and top - live > (1 << 16):
+        if (top - live) * 2 > top and top - live > (1 << 16):
             g.compact(self.tables, self.tree[5], self.pool, self.gstate, self.fheads)
 
     def write_path(self, slot_poses, beams_per_step) -> None:

@@ -84,6 +84,15 @@ def grow_pool(pool, gstate, min_free):
 @njit(cache=True, nogil=True)
 def alloc_block(pool, gstate, fheads, cls):
     """Offset of a fresh block of 2**cls empty slots, or -1 if the pool is full."""
+    off = take_block(pool, gstate, fheads, cls)
+    if off >= 0:
+        pool[0][off:off + (np.int64(1) << cls), 0] = EMPTY
+    return off
+
+
+@njit(cache=True, nogil=True)
+def take_block(pool, gstate, fheads, cls):
+    """``alloc_block`` without emptying the block's keys (its caller does)."""
     slots = pool[0]
     size = np.int64(1) << cls
     off = fheads[cls]
@@ -107,7 +116,6 @@ def alloc_block(pool, gstate, fheads, cls):
                 return -1
             off = gstate[0]
             gstate[0] += size
-    slots[off:off + size, 0] = EMPTY
     gstate[2] += size
     return off
 
@@ -172,7 +180,7 @@ def compact(tables, alive, pool, gstate, fheads):
 def compact_if_littered(tables, alive, pool, gstate, fheads):
     """Compact when the freed blocks (of classes nobody asks for) outweigh a quarter of the
     live slots plus 2**20: the check made before writing a survivor's readings."""
-    if (gstate[0] - gstate[2]) * 4 > gstate[2] + (1 << 20):
+    if (gstate[0] - gstate[2]) * 2 > gstate[2] + (1 << 20):
         compact(tables, alive, pool, gstate, fheads)
 
 
@@ -218,35 +226,95 @@ def tab_reserve(tables, pool, gstate, fheads, n, extra):
     On False nothing has changed (grow the pool and call again).
     """
     toff, tcls, tcnt = tables
-    need = tcnt[n] + extra
     cls = tcls[n]
-    # load factor at most 3/4
-    if cls >= 0 and 4 * need <= 3 * (np.int64(1) << cls):
+    new_cls = grown_class(cls, tcnt[n] + extra)
+    if new_cls == cls:
         return True
-    new_cls = MIN_CLASS
-    while 3 * (np.int64(1) << new_cls) < 4 * need:
-        new_cls += 1
-    if new_cls > MAX_CLASS:
-        raise MemoryError("a grid table would exceed 2**30 slots")
     off = alloc_block(pool, gstate, fheads, new_cls)
     if off < 0:
         return False
-    slots = pool[0]
     if cls >= 0:
         old = toff[n]
-        for i in range(old, old + (np.int64(1) << cls)):
-            c = slots[i, 0]
-            if c != EMPTY:
-                j = _place(slots, off, new_cls, c)
-                slots[j, 1] = slots[i, 1]
-                slots[j, 2] = slots[i, 2]
-                slots[j, 3] = slots[i, 3]
+        _move_entries(pool[0], old, cls, off, new_cls)
         free_block(pool, fheads, old, cls, gstate)
     else:
         tcnt[n] = 0
     toff[n] = off
     tcls[n] = new_cls
     return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def grown_class(cls, need):
+    """The class a table of class ``cls`` (-1: none) needs for ``need`` entries: ``cls``
+    itself while they fit at a load factor of at most 3/4, else the smallest that fits."""
+    if cls >= 0 and 4 * need <= 3 * (np.int64(1) << cls):
+        return cls
+    new_cls = MIN_CLASS
+    while 3 * (np.int64(1) << new_cls) < 4 * need:
+        new_cls += 1
+    if new_cls > MAX_CLASS:
+        raise MemoryError("a grid table would exceed 2**30 slots")
+    return new_cls
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _move_entries(slots, old, cls, off, new_cls):
+    """Rehash the entries of the block at ``old`` (class ``cls``) into the empty one at ``off``."""
+    for i in range(old, old + (np.int64(1) << cls)):
+        c = slots[i, 0]
+        if c != EMPTY:
+            j = _place(slots, off, new_cls, c)
+            slots[j, 1] = slots[i, 1]
+            slots[j, 2] = slots[i, 2]
+            slots[j, 3] = slots[i, 3]
+
+
+@njit(cache=True, nogil=True)
+def plan_growth(tables, pool, gstate, fheads, nodes, need, first, moved):
+    """The serial half of making room in many tables at once (``threaded``): from index
+    ``first`` on, every node ``nodes[m]`` (distinct) whose table cannot take ``need[m]`` more
+    entries is given a new block, not yet emptied, and ``moved[m] = (old offset, old class
+    (-1: it had no table), 1)``; the old blocks stay allocated until ``fill_grown`` has moved
+    their entries and ``free_moved`` frees them. ``moved[m, 2] = 0``: no growth needed.
+    Returns the first index the pool had no room for, or ``len(nodes)``."""
+    toff, tcls, tcnt = tables
+    for m in range(first, nodes.shape[0]):
+        n = nodes[m]
+        cls = tcls[n]
+        new_cls = grown_class(cls, tcnt[n] + need[m])
+        moved[m, 2] = 0
+        if new_cls == cls:
+            continue
+        off = take_block(pool, gstate, fheads, new_cls)
+        if off < 0:
+            return m
+        moved[m, 0] = toff[n]
+        moved[m, 1] = cls
+        moved[m, 2] = 1
+        if cls < 0:
+            tcnt[n] = 0
+        toff[n] = off
+        tcls[n] = new_cls
+    return nodes.shape[0]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def fill_grown(tables, slots, n, old, old_cls):
+    """Empty node n's new block (``plan_growth``) and move its old table's entries in."""
+    off = tables[0][n]
+    cls = tables[1][n]
+    slots[off:off + (np.int64(1) << cls), 0] = EMPTY
+    if old_cls >= 0:
+        _move_entries(slots, old, old_cls, off, cls)
+
+
+@njit(cache=True, nogil=True)
+def free_moved(pool, gstate, fheads, moved, lo, hi):
+    """Free the old blocks of ``plan_growth``'s moves lo..hi-1 (after ``fill_grown``)."""
+    for m in range(lo, hi):
+        if moved[m, 2] == 1 and moved[m, 1] >= 0:
+            free_block(pool, fheads, moved[m, 0], moved[m, 1], gstate)
 
 
 @njit(cache=True, nogil=True)

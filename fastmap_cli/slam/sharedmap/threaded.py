@@ -117,19 +117,32 @@ def _bounds(tgt_src, slot_poses, beams, grid, max_cells, reserve):
     return out
 
 
-@njit(cache=True, nogil=True)
 def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds):
     """Make room in every target's table for the cells its survivor may write (``bounds``):
     all of them in a fresh node's, half in a node written in place (a table that fills up
-    anyway costs another round). Returns the pool (it may have grown)."""
-    g.compact_if_littered(tables, alive, pool, gstate, fheads)
-    for m in range(tgt_node.shape[0]):
-        t = tgt_node[m]
-        need = bounds[m]
-        if tables[1][t] >= 0:
-            need = need // 2   # a node written in place has seen many of the cells already
-        pool = g.reserve(tables, alive, pool, gstate, fheads, t, max(need, np.int64(1)))
-    return pool
+    anyway costs another round). The new blocks are handed out on one thread
+    (``grid.plan_growth``), emptied and filled with the old entries on all
+    (``_fill_grown``). Returns the pool (it may have grown)."""
+    # a node written in place has seen many of the cells already
+    need = np.maximum(np.where(tables[1][tgt_node] >= 0, bounds // 2, bounds), 1)
+    moved = np.zeros((len(tgt_node), 3), np.int64)
+    m = 0
+    while True:
+        stop = g.plan_growth(tables, pool, gstate, fheads, tgt_node, need, m, moved)
+        _fill_grown(tables, pool[0], tgt_node, moved, m, stop)
+        g.free_moved(pool, gstate, fheads, moved, m, stop)
+        if stop == len(tgt_node):
+            return pool
+        # the pool is full: compact or grow it for this one, then go on
+        pool = g.reserve(tables, alive, pool, gstate, fheads, tgt_node[stop], need[stop])
+        m = stop + 1
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _fill_grown(tables, slots, nodes, moved, lo, hi):
+    for m in prange(lo, hi):
+        if moved[m, 2] == 1:
+            g.fill_grown(tables, slots, nodes[m], moved[m, 0], moved[m, 1])
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -213,6 +226,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
     max_cells = len(bufs[0])
     alive = T[5]
     bounds = _bounds(tgt_src, slot_poses, beams, grid, max_cells, float(reserve))
+    g.compact_if_littered(tables, alive, pool, gstate, fheads)
     pool = _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds)
     pos = np.zeros((len(tgt_node), 4), np.int64)
     pos[:, 3] = -1
