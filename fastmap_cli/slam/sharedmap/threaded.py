@@ -145,16 +145,12 @@ def _fill_grown(tables, slots, nodes, moved, lo, hi):
             g.fill_grown(tables, slots, nodes[m], moved[m, 0], moved[m, 1])
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos, slot_poses, beams,
-                 best, inlier, share, max_cells, cells_each):
-    """One parallel round: the survivors ``todo`` write from ``pos`` until done or until their
-    node's table is full. Returns (new entries written, int64; done uint8 per todo)."""
+@njit(cache=True, nogil=True)
+def _round_walk(T, tcnt, tgt_node, todo, cells_each, n_pieces):
+    """The walk of a writing round over the survivors ``todo``'s nodes, cut into
+    ``n_pieces``: (events, room, laid, start, items, bounds, stacks, depths)."""
     parent = T[0]
     cap = parent.shape[0]
-    n_pieces = views[0].shape[0]
-    toff, tcls, tcnt = tables
-    slots, fv = pool
     sub = np.empty(todo.shape[0], np.int32)
     for q in range(todo.shape[0]):
         sub[q] = tgt_node[todo[q]]
@@ -167,6 +163,20 @@ def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tg
         work[v] = tcnt[v] * walk.LAY_COST if laid[v] else 0.0
         work[v] += (start[v + 1] - start[v]) * cells_each
     bounds, stacks, depths = walk.split_walk(events, work, n_pieces)
+    return events, room, laid, start, items, bounds, stacks, depths
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos, slot_poses, beams,
+                 best, inlier, share, max_cells, plan):
+    """One parallel round: the survivors ``todo`` write from ``pos`` until done or until their
+    node's table is full, piece by piece of the walk ``plan`` (``_round_walk``). Returns (new
+    entries written, int64; done uint8 per todo)."""
+    parent = T[0]
+    n_pieces = views[0].shape[0]
+    toff, tcls, tcnt = tables
+    slots, fv = pool
+    events, room, laid, start, items, bounds, stacks, depths = plan
     done = np.zeros(todo.shape[0], np.uint8)
     added = np.zeros((n_pieces, 3), np.int64)
     for c in prange(n_pieces):
@@ -232,8 +242,9 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
     pos[:, 3] = -1
     todo = np.arange(len(tgt_node), dtype=np.int64)
     while True:
+        plan = _round_walk(T, tables[2], tgt_node, todo, cells_each, views[0].shape[0])
         added, done = _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos,
-                                   slot_poses, beams, best, inlier, share, max_cells, cells_each)
+                                   slot_poses, beams, best, inlier, share, max_cells, plan)
         gstate[1] += added
         todo = todo[done == 0]
         pos[todo, 3] = -1   # the next round's buffers are fresh: trace the line again
