@@ -37,10 +37,12 @@ def main(log: str, run_dir: str, out: str, reference: str = str(TRAJECTORY)) -> 
     params = SlamParams(particles=50)
     job = inputs.load_job(log, params)
     mount = float(job.data.mount[0])
-    left = (("DP-SLAM 0.1.1 " + Path(run_dir).stem, reference_poses(job.reference, mount, Path(run_dir)))
-            if run_dir.endswith(".csv") else ("fastmap", run_trajectory(Path(run_dir))))
-    trajectories = {left[0]: left[1],
-                    "DP-SLAM 0.1.1 " + Path(reference).stem: reference_poses(job.reference, mount, Path(reference))}
+
+    def stored(path: str) -> tuple[str, np.ndarray]:
+        return "DP-SLAM 0.1.1 " + Path(path).stem, reference_poses(job.reference, mount, Path(path))
+
+    left = stored(run_dir) if run_dir.endswith(".csv") else ("fastmap", run_trajectory(Path(run_dir)))
+    trajectories = dict([left, stored(reference)])
     geo = job.geometry
     panels = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -50,8 +50,8 @@ def test_closed_means_the_offset_and_a_score_below_dpslams_own():
 
 def test_the_bench_counts_the_seeds_on_which_the_original_closes():
     def ref(seed, score, offset):
-        return {"case": f"loop5 original DP-SLAM 0.1.1, as shipped, seed {seed}", "kind": "reference", "diverged": [],
-                "closure_score": score, "closure_offset_m": offset}
+        return {"case": f"loop5 original DP-SLAM 0.1.1, as shipped, seed {seed}", "kind": "reference", "seed": seed,
+                "diverged": [], "closure_score": score, "closure_offset_m": offset}
     lines = accuracy.targets([ref(1, 0.49, 0.03), ref(3, 0.6, 0.09), ref(9, 0.0, 1.04)])
     assert any(ln.startswith("(ref)") and "2 of 3" in ln and "1.04" in ln for ln in lines), lines
     assert not any(ln.startswith(("met", "MISSED")) and "original" in ln for ln in lines)

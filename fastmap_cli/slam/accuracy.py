@@ -263,7 +263,7 @@ def targets(rows: list[dict]) -> list[str]:
         elif r["particles"] == 1000:
             say(r["scan_consistency_worst"] >= 0.96,
                 f"loop5 1000p: scan consistency >= 0.96 (worst {r['scan_consistency_worst']:.3f})")
-    seeded = [r for r in rows if r["kind"] == "reference" and ", seed " in r["case"]]
+    seeded = [r for r in rows if r["kind"] == "reference" and r.get("seed") is not None]
     if seeded:   # the yardstick, not a target: how reliably the original itself closes loop5
         closed = [_closed(r["closure_score"], r["closure_offset_m"]) for r in seeded]
         lines.append(f"(ref)  original DP-SLAM as shipped: loop closed on {sum(closed)} of {len(closed)} of its seeds"
@@ -290,14 +290,15 @@ def run_accuracy(workdir: Path, seeds: tuple[int, ...], full: bool = False, loop
         log = _loop5_log(workdir, loop5_text)
         for seed, path in ref.SEEDED_TRAJECTORIES.items():
             rows.append(reference_row(log, path,
-                                      f"loop5 original DP-SLAM 0.1.1, as shipped (two levels, 50 + 50), seed {seed}"))
+                                      f"loop5 original DP-SLAM 0.1.1, as shipped (two levels, 50 + 50), seed {seed}",
+                                      seed))
         rows.append(reference_row(log, ref.FLAT_TRAJECTORY, "loop5 original DP-SLAM 0.1.1, its flat filter (50)"))
     return rows, targets(rows)
 
 
-def reference_row(loop5_log: Path, trajectory: Path, label: str) -> dict:
+def reference_row(loop5_log: Path, trajectory: Path, label: str, seed: int | None = None) -> dict:
     """A stored trajectory of the original DP-SLAM on loop5, scored as the loop5 rows are (no
-    run: its poses are stored, ``dpslam_reference``)."""
+    run: its poses are stored, ``dpslam_reference``); ``seed``: DP-SLAM's, for its shipped runs."""
     from fastmap_cli.slam import inputs, outputs
     from fastmap_cli.slam.dpslam_reference import reference_poses
 
@@ -305,7 +306,7 @@ def reference_row(loop5_log: Path, trajectory: Path, label: str) -> dict:
     job = inputs.load_job(loop5_log, params)
     scores = outputs.laser_scores(job, params, reference_poses(job.reference, float(job.data.mount[0]), trajectory))
     loop = scores["loop"] or {}
-    return {"case": label, "kind": "reference",
+    return {"case": label, "kind": "reference", "seed": seed,
             "diverged": [], "scan_consistency": scores["scan_consistency"],
             "closure_score": loop.get("closure_score"), "closure_offset_m": loop.get("closure_offset_m"),
             "closure_across_m": loop.get("closure_across_m"), "closure_along_m": loop.get("closure_along_m")}
