@@ -69,7 +69,8 @@ def test_mechanisms_at_their_neutral_values_change_nothing(logs, tmp_path):
     """Stall 0, drift 0 and a cull that keeps every candidate give the same run as without."""
     base = SlamParams(particles=10, seed=1).with_overrides(["filter.candidates=4", "filter.resample=distinct"])
     run_slam(logs["corridor"], base, tmp_path / "a")
-    same = base.with_overrides(["motion.stall_probability=0", "filter.cull=1e9"])
+    same = base.with_overrides(["motion.stall_probability=0", "motion.stall_prior=0", "motion.stall_persist=0",
+                                "filter.cull=1e9"])
     run_slam(logs["corridor"], same, tmp_path / "b")
     assert digest(tmp_path / "a" / "result.mcap") == digest(tmp_path / "b" / "result.mcap")
     laser = SlamParams(particles=5, seed=1, resolution=0.1).with_overrides(["laser.cull=0"])

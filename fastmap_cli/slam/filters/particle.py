@@ -106,19 +106,23 @@ class ParticleFilter:
             parents = np.repeat(np.arange(self.n), self.children)
             drift = None if self.drift is None else self.drift[parents]
             new_poses, slots = self.motion.sample(self.poses[parents], it, self.rng, drift)
+        # the proposal's importance weights, when it is not the motion model itself
+        correction = getattr(self.motion, "log_correction", None)
         power = self.fp.likelihood_power
         if parents is not None and self.fp.cull > 0:
             keep = self._quick_survivors(slots, it.beams, parents, power)
             if keep is not None:
                 parents, new_poses, slots = parents[keep], new_poses[keep], slots[keep]
                 drift = None if drift is None else drift[keep]
+                correction = None if correction is None else correction[keep]
         loglik, best_line, inlier = self.map.evaluate(slots, it.beams, parents)
         underflow = not np.isfinite(np.max(loglik, initial=-np.inf)) if len(it.beams) else False
         if parents is None:
-            logw = log_normalise(self.logw + power * loglik)
+            logw = self.logw + power * loglik
         else:
             # a particle's weight is in how many candidates it proposed
-            logw = log_normalise(power * loglik)
+            logw = power * loglik
+        logw = log_normalise(logw if correction is None else logw + correction)
         ess = effective_sample_size(logw)
         best_c = int(np.argmax(logw))
         best_lw = float(logw[best_c])

@@ -28,20 +28,52 @@ class OmniMotion:
     def __init__(self, params: MotionParams, base_radius: float):
         self.params = params
         self.base_radius = float(base_radius)
+        self.log_correction: np.ndarray | None = None
 
-    def initial_drift(self, n: int, rng: np.random.Generator) -> None:
+    def initial_drift(self, n: int, rng: np.random.Generator) -> np.ndarray | None:
+        """(n, 1) per-particle state, 1 while the particle is stalled, when stalls last
+        (``stall_persist`` > 0); else None."""
+        if self.params.stall_probability > 0 and self.params.stall_persist > 0:
+            return np.zeros((n, 1))
         return None
 
     def sample(self, poses: np.ndarray, it, rng: np.random.Generator,
                drift: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(end poses (M, 3), slot poses (M, S, 3)) for M start poses (M, 3)."""
+        """(end poses (M, 3), slot poses (M, S, 3)) for M start poses (M, 3).
+
+        ``drift`` (M, 1), when stalls last (``initial_drift``), is each proposal's stall state,
+        updated in place. Also sets ``log_correction``: (M,) log importance weights of the
+        proposals when stalls are started more often than the model believes they happen
+        (``stall_correction``), else None.
+        """
         dt = it.t1 - it.t0
-        vel = sample_velocities(it.motion, len(poses), dt, rng, self.params, self.base_radius)
-        if self.params.stall_probability > 0:
+        p = self.params
+        vel = sample_velocities(it.motion, len(poses), dt, rng, p, self.base_radius)
+        self.log_correction = None
+        if p.stall_probability > 0:
             u = rng.random((len(poses), 2))
-            stalled = u[:, 0] < self.params.stall_probability
+            if drift is None:
+                was = np.zeros(len(poses), bool)
+                stalled = u[:, 0] < p.stall_probability
+            else:
+                was = drift[:, 0] > 0
+                stalled = np.where(was, u[:, 0] < p.stall_persist, u[:, 0] < p.stall_probability)
+                drift[:, 0] = stalled
             vel[stalled] *= u[stalled, 1:2]
+            if p.stall_prior > 0:
+                self.log_correction = stall_correction(stalled, was, p.stall_probability, p.stall_prior)
         return move(poses, vel, dt, it.taus)
+
+
+def stall_correction(stalled: np.ndarray, was: np.ndarray, proposed: float, prior: float) -> np.ndarray:
+    """(M,) log weights prior / proposal of the proposals that start a stall, and of those
+    that go on moving (``was``: already stalled, for which proposal and model agree).
+
+    A stall starts with probability ``proposed`` but happens with probability ``prior``;
+    the stall's fraction of the velocity is uniform in both, so the ratio is constant in each class.
+    """
+    moving = np.log1p(-prior) - np.log1p(-proposed) if proposed < 1 else 0.0
+    return np.where(was, 0.0, np.where(stalled, math.log(prior / proposed), moving))
 
 
 def sample_velocities(v, n: int, dt: float, rng: np.random.Generator, p: MotionParams,

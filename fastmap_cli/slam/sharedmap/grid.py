@@ -178,9 +178,10 @@ def compact(tables, alive, pool, gstate, fheads):
 
 @njit(cache=True, nogil=True)
 def compact_if_littered(tables, alive, pool, gstate, fheads):
-    """Compact when twice the freed blocks (of classes nobody asks for) outweigh the live
-    slots plus 2**20: the check made before writing a survivor's readings."""
-    if (gstate[0] - gstate[2]) * 2 > gstate[2] + (1 << 20):
+    """Compact when the freed blocks (of classes nobody asks for) outweigh the live slots
+    plus 2**20, so more than half the pool below its top is free (the rule after a commit
+    too): the check made before writing a survivor's readings."""
+    if gstate[0] - gstate[2] > gstate[2] + (1 << 20):
         compact(tables, alive, pool, gstate, fheads)
 
 
