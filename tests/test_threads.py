@@ -31,8 +31,8 @@ def logs(tmp_path_factory):
 @pytest.fixture
 def threaded_calls(monkeypatch):
     """Threads for every step, however small (these jobs are below the size where they pay),
-    counting the calls of the threaded kernels."""
-    calls = {"evaluate": 0, "insert": 0}
+    counting the calls of the threaded kernels (``_absorb_pairs``: merges of pruning on threads)."""
+    calls = {"evaluate": 0, "insert": 0, "_absorb_pairs": 0}
     monkeypatch.setattr(dpmap, "PARALLEL_MIN_CELLS", 0)   # read by every new SharedMap
     def counting(name):
         kernel = getattr(threaded, name)
@@ -60,6 +60,7 @@ def test_two_threads_keep_the_pinned_results_of_one(logs, tmp_path, threaded_cal
     for t in (1, 2, 3):
         run_slam(logs["corridor"], p, tmp_path / f"t{t}", threads=t)
     assert threaded_calls["evaluate"] >= 40 and threaded_calls["insert"] >= 40
+    assert threaded_calls["_absorb_pairs"] >= 10
     assert digest(tmp_path / "t2" / "result.mcap") == "dd8ef94790ba412cbbd7acd48d96db163ca3269ce5c824b00869b9cb4cec3c55"
     _same_run(tmp_path / "t1", tmp_path / "t2")
     _same_run(tmp_path / "t1", tmp_path / "t3")
@@ -108,7 +109,7 @@ def test_every_particles_map_is_the_same_when_tables_fill_up(logs, threaded_call
         for j in range(params.particles):
             for a, b in zip(one.cell_values(j), many.cell_values(j)):
                 np.testing.assert_array_equal(a, b)
-    assert threaded_calls["insert"] >= 2 * 15
+    assert threaded_calls["insert"] >= 2 * 15 and threaded_calls["_absorb_pairs"] >= 10
 
 
 def test_threads_per_job_never_oversubscribes():

@@ -349,7 +349,20 @@ def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held):
     node ids (left zeroed). When node p keeps a single child c, c takes p's place with
     the union of both maps, c's entries winning (thesis 4.3); a single child of the root
     is written into the root's dense arrays. Returns the pool (it may have been grown).
+    The three steps are ``prune_dead``, ``merge_only_children`` and ``fold_root``
+    (``threaded.prune`` merges on threads).
     """
+    merges = prune_dead(T, tables, pool, gstate, fheads, old_node, new_node, held)
+    pool = merge_only_children(T, tables, pool, gstate, fheads, merges, held)
+    fold_root(T, tables, pool, gstate, fheads, root, new_node, held)
+    return pool
+
+
+@njit(cache=True, nogil=True)
+def prune_dead(T, tables, pool, gstate, fheads, old_node, new_node, held):
+    """``prune``'s first step: mark the particles' nodes in ``held`` (``fold_root`` clears
+    them), delete every old leaf nobody holds and its childless ancestors; returns the
+    parents left with one child (int32; repeats possible), in the order found."""
     parent, first_child, next_sib, prev_sib, nchild, alive, free_stack, tstate = T
     n = new_node.shape[0]
     for j in range(n):
@@ -378,20 +391,40 @@ def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held):
                 merge_list[n_merge] = p
                 n_merge += 1
             break
-    for q in range(n_merge):
-        p = merge_list[q]
-        if alive[p] == 0 or nchild[p] != 1 or held[p] == 1:
+    return merge_list[:n_merge]
+
+
+@njit(cache=True, nogil=True)
+def mergeable(T, held, p):
+    """Whether ``p`` (not the root) is still a parent with one child to merge."""
+    return p != at.ROOT and T[5][p] != 0 and T[4][p] == 1 and held[p] == 0
+
+
+@njit(cache=True, nogil=True)
+def merge_only_children(T, tables, pool, gstate, fheads, merges, held):
+    """``prune``'s second step: each parent p of ``merges`` still with one child c gives c its
+    place and its map (c's entries win). Returns the pool."""
+    first_child, alive = T[1], T[5]
+    for q in range(merges.shape[0]):
+        p = merges[q]
+        if not mergeable(T, held, p):
             continue
-        if p == at.ROOT:
-            continue  # folded below
         c = first_child[p]
         while not g.absorb(tables, pool, gstate, fheads, c, p):
             big = max(tables[1][c], tables[1][p], g.MIN_CLASS)
             pool = g.make_room(tables, alive, pool, gstate, fheads, np.int64(8) << big)
         at.take_place(T, c, p)
         at.release(T, p)
-    # the root's only child (however it came to be the only one) joins the root's dense
-    # arrays, so the trunk that all particles share is never laid again; repeat down a chain
+    return pool
+
+
+@njit(cache=True, nogil=True)
+def fold_root(T, tables, pool, gstate, fheads, root, new_node, held):
+    """``prune``'s last step: the root's only child (however it came to be the only one)
+    joins the root's dense arrays, so the trunk that all particles share is never laid
+    again; down a chain. Clears ``held``."""
+    first_child, nchild = T[1], T[4]
+    n = new_node.shape[0]
     while nchild[at.ROOT] == 1 and held[at.ROOT] == 0:
         c = first_child[at.ROOT]
         g.absorb_into_root(tables, pool, gstate, fheads, root, c)
@@ -406,7 +439,6 @@ def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held):
                     new_node[j] = at.ROOT
     for j in range(n):
         held[new_node[j]] = 0
-    return pool
 
 
 @njit(cache=True, nogil=True)

@@ -138,6 +138,7 @@ class SharedMap:
         idx = np.ascontiguousarray(idx, np.int64)
         old = self.node.copy()
         new_node, tgt_node, tgt_src = dk.plan_commit(self.tree, self._nodes_of(parents), idx, self._mark)
+        on_threads = False   # pruning goes on threads where writing does
         if len(beams):
             args = (self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
                     self.fade_pow, np.int32(self.now), geo.kernel_grid(), tgt_node, tgt_src,
@@ -146,12 +147,14 @@ class SharedMap:
                     np.ascontiguousarray(inlier, np.float32), self._share,
                     dk.write_buffers(dk.max_trace_cells(beams, self.model, geo.resolution)),
                     self.write_estimate * dk.cells_written(beams, geo.resolution))
-            if self._threaded(len(tgt_node), beams):
+            on_threads = self._threaded(len(tgt_node), beams)
+            if on_threads:
                 self.pool = threaded.insert(*args, self._piece_views(), self.reserve)
             else:
                 self.pool = dk.insert(*args)
-        self.pool = dk.prune(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
-                             old, new_node, self._held)
+        prune = threaded.prune if on_threads else dk.prune
+        self.pool = prune(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
+                          old, new_node, self._held)
         self.node = new_node
         top, live = int(self.gstate[0]), int(self.gstate[2])
         if (top - live) * 2 > top and top - live > (1 << 16):

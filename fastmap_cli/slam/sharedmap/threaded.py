@@ -13,6 +13,10 @@ sized on one thread from an upper bound of the cells its survivor's lines cross
 (``entries_bound``), the pieces write in parallel until done or until their node's table is
 full (the position is kept), then the full tables grow and the unfinished survivors resume
 in another round over a walk of only their ancestors.
+
+Pruning merges each parent with its only child; the pairs that share no node with another
+merge have their tables merged in parallel, and the tree is relinked on one thread in the
+merges' order (``prune``).
 """
 
 from __future__ import annotations
@@ -120,21 +124,26 @@ def _bounds(tgt_src, slot_poses, beams, grid, max_cells, reserve):
 def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds):
     """Make room in every target's table for the cells its survivor may write (``bounds``):
     all of them in a fresh node's, half in a node written in place (a table that fills up
-    anyway costs another round). The new blocks are handed out on one thread
-    (``grid.plan_growth``), emptied and filled with the old entries on all
-    (``_fill_grown``). Returns the pool (it may have grown)."""
+    anyway costs another round). Returns the pool (it may have grown)."""
     # a node written in place has seen many of the cells already
     need = np.maximum(np.where(tables[1][tgt_node] >= 0, bounds // 2, bounds), 1)
-    moved = np.zeros((len(tgt_node), 3), np.int64)
+    return _make_room_all(tables, pool, gstate, fheads, alive, tgt_node, need)
+
+
+def _make_room_all(tables, pool, gstate, fheads, alive, nodes, need):
+    """Room for ``need[m]`` more entries in the table of every node ``nodes[m]`` (distinct).
+    The new blocks are handed out on one thread (``grid.plan_growth``), emptied and filled
+    with the old entries on all (``_fill_grown``). Returns the pool (it may have grown)."""
+    moved = np.zeros((len(nodes), 3), np.int64)
     m = 0
     while True:
-        stop = g.plan_growth(tables, pool, gstate, fheads, tgt_node, need, m, moved)
-        _fill_grown(tables, pool[0], tgt_node, moved, m, stop)
+        stop = g.plan_growth(tables, pool, gstate, fheads, nodes, need, m, moved)
+        _fill_grown(tables, pool[0], nodes, moved, m, stop)
         g.free_moved(pool, gstate, fheads, moved, m, stop)
-        if stop == len(tgt_node):
+        if stop == len(nodes):
             return pool
         # the pool is full: compact or grow it for this one, then go on
-        pool = g.reserve(tables, alive, pool, gstate, fheads, tgt_node[stop], need[stop])
+        pool = g.reserve(tables, alive, pool, gstate, fheads, nodes[stop], need[stop])
         m = stop + 1
 
 
@@ -252,3 +261,110 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
         pool = _grow_full(tables, pool, gstate, fheads, alive, tgt_node, todo)
         if not len(todo):
             return pool
+
+
+def prune(T, tables, pool, gstate, fheads, root, old_node, new_node, held):
+    """``dp_kernels.prune`` with the merges on threads (the same maps and tree, bit for bit).
+
+    A parent and its only child that take part in no other merge, both with entries, form a
+    pair (``_merge_pairs``): the larger table of each pair is given room on one thread and
+    the smaller one's entries are moved into it on all (``_absorb_pairs``). Then, on one
+    thread and in the merges' order (so that nodes are released as on one thread), the
+    pairs are relinked and the other merges (chains, empty tables) done as
+    ``dp_kernels.merge_only_children`` does (``_merge_in_order``). Returns the pool.
+    """
+    merges = dk.prune_dead(T, tables, pool, gstate, fheads, old_node, new_node, held)
+    pairs, pair_of = _merge_pairs(T, tables, merges, held)
+    if len(pairs):
+        need = tables[2][pairs[:, 3]].astype(np.int64)
+        pool = _make_room_all(tables, pool, gstate, fheads, T[5], np.ascontiguousarray(pairs[:, 2]), need)
+        gstate[1] += _absorb_pairs(tables, pool[0], pairs)
+    pool = _merge_in_order(T, tables, pool, gstate, fheads, merges, held, pairs, pair_of)
+    dk.fold_root(T, tables, pool, gstate, fheads, root, new_node, held)
+    return pool
+
+
+@njit(cache=True, nogil=True)
+def _merge_pairs(T, tables, merges, held):
+    """(pairs int32 (K, 4): parent, child, the larger table's node, the smaller's; for each
+    merge its pair's index or -1)."""
+    first_child = T[1]
+    tcls, tcnt = tables[1], tables[2]
+    count = np.zeros(T[0].shape[0], np.int32)
+    for q in range(merges.shape[0]):
+        p = merges[q]
+        if dk.mergeable(T, held, p):
+            count[p] += 1
+            count[first_child[p]] += 1
+    pairs = np.empty((merges.shape[0], 4), np.int32)
+    pair_of = np.full(merges.shape[0], -1, np.int64)
+    k = 0
+    for q in range(merges.shape[0]):
+        p = merges[q]
+        if not dk.mergeable(T, held, p):
+            continue
+        c = first_child[p]
+        if count[p] == 1 and count[c] == 1 and tcls[p] >= 0 and tcls[c] >= 0 and tcnt[p] > 0 and tcnt[c] > 0:
+            pairs[k, 0] = p
+            pairs[k, 1] = c
+            # the child's entries win: as grid.absorb, insert the smaller table into the larger
+            if tcnt[c] < tcnt[p]:
+                pairs[k, 2] = p
+                pairs[k, 3] = c
+            else:
+                pairs[k, 2] = c
+                pairs[k, 3] = p
+            pair_of[q] = k
+            k += 1
+    return pairs[:k], pair_of
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _absorb_pairs(tables, slots, pairs):
+    """Insert each pair's smaller table into its larger one (room made); the child's values
+    win. Returns how many entries were added (int64)."""
+    toff, tcls, tcnt = tables
+    added = np.zeros(pairs.shape[0], np.int64)
+    for k in prange(pairs.shape[0]):
+        child, big, small = pairs[k, 1], pairs[k, 2], pairs[k, 3]
+        small_wins = small == child
+        off = toff[small]
+        for i in range(off, off + (np.int64(1) << tcls[small])):
+            c = slots[i, 0]
+            if c == g.EMPTY:
+                continue
+            s = g.find_slot(toff, tcls, slots, big, c)
+            if s < 0:
+                s = g._place(slots, toff[big], tcls[big], c)
+                tcnt[big] += 1
+                added[k] += 1
+            elif not small_wins:
+                continue
+            slots[s, 1] = slots[i, 1]
+            slots[s, 2] = slots[i, 2]
+            slots[s, 3] = slots[i, 3]
+    return np.sum(added)
+
+
+@njit(cache=True, nogil=True)
+def _merge_in_order(T, tables, pool, gstate, fheads, merges, held, pairs, pair_of):
+    """The merges in order: a pair (absorbed) drops its smaller table, gives the child the
+    merged one and lets it take the parent's place; any other merge as
+    ``dp_kernels.merge_only_children``. Returns the pool."""
+    toff, tcls, tcnt = tables
+    for q in range(merges.shape[0]):
+        k = pair_of[q]
+        if k < 0:
+            pool = dk.merge_only_children(T, tables, pool, gstate, fheads, merges[q:q + 1], held)
+            continue
+        p, c, small = pairs[k, 0], pairs[k, 1], pairs[k, 3]
+        g.tab_drop(tables, pool, gstate, fheads, small)
+        if small == c:
+            toff[c] = toff[p]
+            tcls[c] = tcls[p]
+            tcnt[c] = tcnt[p]
+            tcls[p] = -1
+            tcnt[p] = 0
+        at.take_place(T, c, p)
+        at.release(T, p)
+    return pool
