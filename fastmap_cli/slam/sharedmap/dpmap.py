@@ -147,7 +147,7 @@ class SharedMap:
                     np.ascontiguousarray(inlier, np.float32), self._share,
                     dk.write_buffers(dk.max_trace_cells(beams, self.model, geo.resolution)),
                     self.write_estimate * dk.cells_written(beams, geo.resolution))
-            on_threads = self._threaded(len(tgt_node), beams)
+            on_threads = self._threaded(len(tgt_node), beams, WRITE_VIEW_COPIES)
             if on_threads:
                 self.pool = threaded.insert(*args, self._piece_views(), self.reserve)
             else:
@@ -170,14 +170,16 @@ class SharedMap:
             _, best, inlier = self.evaluate(pose, beams, zero)
             self.commit(every, pose, beams, best, inlier, zero)
 
-    def _threaded(self, m: int, beams: np.ndarray) -> bool:
+    def _threaded(self, m: int, beams: np.ndarray, copies: int = 0) -> bool:
         """Whether m poses' (or survivors') readings are worth the threads (then set them):
-        at least ``min_parallel_cells`` cells to read or write, and ``VIEW_COPIES`` times
-        the threads' copies of the dense view (measured: 100 particles on the bench's 90,000
-        cells, or loop5's 50 on 480,000, run slower on 2 threads)."""
+        at least ``min_parallel_cells`` cells to read or write, and ``copies`` (default
+        ``VIEW_COPIES``) times the threads' copies of the dense view (measured: scoring 100
+        particles on the bench's 90,000 cells, or loop5's 50 on 480,000, runs slower on 2
+        threads; writing, ``WRITE_VIEW_COPIES``, pays from far fewer cells)."""
         if self.threads == 1:
             return False
-        limit = self.min_parallel_cells and max(self.min_parallel_cells, VIEW_COPIES * self.threads * self.geo.n_cells)
+        copies = copies or VIEW_COPIES
+        limit = self.min_parallel_cells and max(self.min_parallel_cells, copies * self.threads * self.geo.n_cells)
         if m * dk.cells_written(beams, self.geo.resolution) < limit:
             return False
         use_threads(self.threads)
@@ -253,6 +255,9 @@ class SharedMap:
 # Below about this many cells to read or write, starting the threads costs more than they save.
 PARALLEL_MIN_CELLS = 50_000
 VIEW_COPIES = 4
+# 1,000 particles leave 400-600 survivors to write 1,100-1,500 cells each: under 4 copies of
+# the bench's 90,000 cells on 2 threads, yet 20-30 ms on one thread
+WRITE_VIEW_COPIES = 1
 
 
 def available_threads() -> int:
