@@ -205,12 +205,6 @@ def find_slot(toff, tcls, slots, n, cell):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def tab_find(tables, pool, n, cell):
-    """Pool slot of ``cell`` in node n's table, or -1."""
-    return find_slot(tables[0], tables[1], pool[0], n, cell)
-
-
-@njit(cache=True, nogil=True, inline="always")
 def _place(slots, off, cls, cell):
     mask = (np.int64(1) << cls) - 1
     i = slot_of(cell, cls)
@@ -329,18 +323,11 @@ def reserve(tables, alive, pool, gstate, fheads, n, extra):
 
 @njit(cache=True, nogil=True, inline="always")
 def place_new(toff, tcls, tcnt, slots, gstate, n, cell):
-    """Array-level tab_add: insert absent ``cell`` into n's table (room reserved); its slot."""
+    """Insert absent ``cell`` into n's table (room reserved); its slot."""
     s = _place(slots, toff[n], tcls[n], cell)
     tcnt[n] += 1
     gstate[1] += 1
     return s
-
-
-@njit(cache=True, nogil=True, inline="always")
-def tab_add(tables, pool, gstate, n, cell):
-    """Insert absent ``cell`` into n's table (room reserved); its slot."""
-    toff, tcls, tcnt = tables
-    return place_new(toff, tcls, tcnt, pool[0], gstate, n, cell)
 
 
 @njit(cache=True, nogil=True)
@@ -414,22 +401,7 @@ def absorb(tables, pool, gstate, fheads, keep, other):
     small = keep if small_wins else other
     if not tab_reserve(tables, pool, gstate, fheads, big, tcnt[small]):
         return False
-    slots = pool[0]
-    off = toff[small]
-    for i in range(off, off + (np.int64(1) << tcls[small])):
-        c = slots[i, 0]
-        if c == EMPTY:
-            continue
-        s = tab_find(tables, pool, big, c)
-        if s < 0:
-            s = tab_add(tables, pool, gstate, big, c)
-            slots[s, 1] = slots[i, 1]
-            slots[s, 2] = slots[i, 2]
-            slots[s, 3] = slots[i, 3]
-        elif small_wins:
-            slots[s, 1] = slots[i, 1]
-            slots[s, 2] = slots[i, 2]
-            slots[s, 3] = slots[i, 3]
+    gstate[1] += merge_entries(toff, tcls, tcnt, pool[0], big, small, small_wins)
     tab_drop(tables, pool, gstate, fheads, small)
     if small_wins:
         toff[keep] = toff[other]
@@ -438,6 +410,30 @@ def absorb(tables, pool, gstate, fheads, keep, other):
         tcls[other] = -1
         tcnt[other] = 0
     return True
+
+
+@njit(cache=True, nogil=True)
+def merge_entries(toff, tcls, tcnt, slots, big, small, small_wins):
+    """Insert node ``small``'s entries into ``big``'s table (room made); on a cell both hold,
+    ``small``'s value wins when ``small_wins``. Returns how many entries ``big`` gained
+    (the caller adds them to ``gstate[1]``: ``threaded`` merges tables in parallel)."""
+    added = np.int64(0)
+    off = toff[small]
+    for i in range(off, off + (np.int64(1) << tcls[small])):
+        c = slots[i, 0]
+        if c == EMPTY:
+            continue
+        s = find_slot(toff, tcls, slots, big, c)
+        if s < 0:
+            s = _place(slots, toff[big], tcls[big], c)
+            tcnt[big] += 1
+            added += 1
+        elif not small_wins:
+            continue
+        slots[s, 1] = slots[i, 1]
+        slots[s, 2] = slots[i, 2]
+        slots[s, 3] = slots[i, 3]
+    return added
 
 
 @njit(cache=True, nogil=True)

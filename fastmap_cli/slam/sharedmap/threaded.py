@@ -326,23 +326,8 @@ def _absorb_pairs(tables, slots, pairs):
     toff, tcls, tcnt = tables
     added = np.zeros(pairs.shape[0], np.int64)
     for k in prange(pairs.shape[0]):
-        child, big, small = pairs[k, 1], pairs[k, 2], pairs[k, 3]
-        small_wins = small == child
-        off = toff[small]
-        for i in range(off, off + (np.int64(1) << tcls[small])):
-            c = slots[i, 0]
-            if c == g.EMPTY:
-                continue
-            s = g.find_slot(toff, tcls, slots, big, c)
-            if s < 0:
-                s = g._place(slots, toff[big], tcls[big], c)
-                tcnt[big] += 1
-                added[k] += 1
-            elif not small_wins:
-                continue
-            slots[s, 1] = slots[i, 1]
-            slots[s, 2] = slots[i, 2]
-            slots[s, 3] = slots[i, 3]
+        small = pairs[k, 3]
+        added[k] = g.merge_entries(toff, tcls, tcnt, slots, pairs[k, 2], small, small == pairs[k, 1])
     return np.sum(added)
 
 
