@@ -37,6 +37,20 @@ def digest(result: Path) -> str:
     return h.hexdigest()
 
 
+# The pinned results, one digest per kind of host: a run's last bits depend on the host's
+# floating point (numpy chooses its array math - np.sin, np.cos, np.power on arrays - by CPU,
+# and results differ in the last bits, e.g. between AVX-512 and AVX2-only hosts). Commit
+# 848dfa0's code, run again on each host, gives that host's digest; a change to the results
+# changes the digest on every host.
+CORRIDOR_30 = ("dd8ef94790ba412cbbd7acd48d96db163ca3269ce5c824b00869b9cb4cec3c55",   # 2026-12-15 host
+               "bd7dd5508b33ff1d2989dfa7cacb08567b692e8d5e80e31d97ce222b92d57cda")   # AMD EPYC, AVX2 (2026-12-22)
+
+
+def assert_pinned(result: Path, known: tuple[str, ...]) -> None:
+    got = digest(result)
+    assert got in known, f"{result}: digest {got[:16]}... is none of the pinned {[k[:16] for k in known]}"
+
+
 def pinned_logs(d: Path) -> dict:
     """The logs the pinned digests were taken on: corridor seed 2 and the loop5 excerpt."""
     corridor = d / "corridor2.mcap"
@@ -59,7 +73,7 @@ def logs(tmp_path_factory):
 def test_flat_filter_gives_the_results_of_before(logs, tmp_path):
     p = SlamParams(particles=30, seed=5)
     run_slam(logs["corridor"], p, tmp_path / "a")
-    assert digest(tmp_path / "a" / "result.mcap") == "dd8ef94790ba412cbbd7acd48d96db163ca3269ce5c824b00869b9cb4cec3c55"
+    assert_pinned(tmp_path / "a" / "result.mcap", CORRIDOR_30)
     p = SlamParams(particles=20, seed=3, resolution=0.1).with_overrides(FLAT_LASER)
     run_slam(logs["excerpt"], p, tmp_path / "b")
     assert digest(tmp_path / "b" / "result.mcap") == "692972a789bfccf7538fe0359cd1c7789f7a4c2ac0efe0bcd2c6d87349cdae17"

@@ -16,7 +16,7 @@ from fastmap_cli.slam.run import run_slam
 from fastmap_cli.slam.sharedmap import dpmap, threaded
 from fastmap_cli.slam.sharedmap.dpmap import SharedMap
 from tests.cli_runner import run_cli
-from tests.test_slam_mechanisms import digest, pinned_logs
+from tests.test_slam_mechanisms import CORRIDOR_30, assert_pinned, digest, pinned_logs
 
 # what may differ between two runs of the same job: the clock and the process's memory
 TIMING = {"seconds_per_iteration_mean", "seconds_per_iteration_p95", "seconds_total", "jit_seconds",
@@ -61,7 +61,7 @@ def test_two_threads_keep_the_pinned_results_of_one(logs, tmp_path, threaded_cal
         run_slam(logs["corridor"], p, tmp_path / f"t{t}", threads=t)
     assert threaded_calls["evaluate"] >= 40 and threaded_calls["insert"] >= 40
     assert threaded_calls["_absorb_pairs"] >= 10
-    assert digest(tmp_path / "t2" / "result.mcap") == "dd8ef94790ba412cbbd7acd48d96db163ca3269ce5c824b00869b9cb4cec3c55"
+    assert_pinned(tmp_path / "t2" / "result.mcap", CORRIDOR_30)
     _same_run(tmp_path / "t1", tmp_path / "t2")
     _same_run(tmp_path / "t1", tmp_path / "t3")
 
