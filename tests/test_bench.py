@@ -52,6 +52,24 @@ def test_bench_writes_a_row_per_configuration(tmp_path):
     assert "speedup_vs_reference" in rows[0] and "speed-up over the reference at 0.10 m" in stdout
 
 
+def test_thread_counts_take_turns_in_one_process(tmp_path):
+    log = tmp_path / "run.mcap"
+    run_sim("corridor", log, seed=2, progress=None)
+    out = tmp_path / "bench.json"
+    code, stdout, stderr = run_cli(["bench", "--particles", "20", "--resolution", "0.1", "--iterations", "3",
+                                    "--threads", "2", "--no-reference", "--log", log, "--json", out])
+    assert code == 0, stderr
+    rows = json.loads(out.read_text())
+    assert [(r["threads"], r["interleaved_with"]) for r in rows] == [(1, [2]), (2, [1])]
+    assert all(r["iterations"] == 3 and r["mean_s"] > 0 for r in rows)
+    assert rows[0]["peak_memory_mb"] == rows[1]["peak_memory_mb"]   # one process
+    assert rows[1]["speedup_vs_1_thread"] == rows[0]["mean_s"] / rows[1]["mean_s"]
+    code, _, stderr = run_cli(["bench", "--particles", "20", "--resolution", "0.1", "--iterations", "3",
+                               "--threads", "2", "--separate", "--no-reference", "--log", log, "--json", out])
+    assert code == 0, stderr
+    assert [r["interleaved_with"] for r in json.loads(out.read_text())] == [[], []]
+
+
 def test_target_lines_say_met_or_missed():
     def row(impl, n, mean, mb=100.0, up=None):
         r = {"impl": impl, "particles": n, "resolution": 0.05, "mean_s": mean, "peak_memory_mb": mb}

@@ -47,8 +47,12 @@ def _check_budget(ns: list[int], res: list[float]) -> None:
               help="Readings per iteration: full = one of every sensor (6 sonar + 6 IR, repeating the last "
                    "when a sensor has no new one); latest = the new ones, latest per sensor; all = every new one.")
 @click.option("--threads", default="1", show_default=True, metavar="T[,T...]",
-              help="Thread counts of the shared grid's kernels: one row each, run one after the other, with "
-                   "the speed-up over 1 thread (1 is always run when others are asked for).")
+              help="Thread counts of the shared grid's kernels: one row each, with the speed-up over 1 thread "
+                   "(1 is always run when others are asked for). The counts take turns iteration by iteration in "
+                   "one process, so that a shared machine's changing speed falls on all alike.")
+@click.option("--separate", is_flag=True,
+              help="With several --threads: time each count in its own process, one after the other (each row "
+                   "then has its own peak memory).")
 @click.option("--json", "json_path", default=None, metavar="PATH", help="Also write the rows as JSON.")
 @click.option("--accuracy", is_flag=True,
               help="Run the accuracy benchmark instead: ATE, map scores and loop closure on a fixed suite.")
@@ -63,8 +67,8 @@ def _check_budget(ns: list[int], res: list[float]) -> None:
               help="With --accuracy: SLAM parameter overrides for every run (repeatable).")
 @click.option("--workdir", default="bench-accuracy", show_default=True, type=click.Path(file_okay=False),
               help="With --accuracy: where logs (reused between runs) and each run's output go.")
-def command(particles, resolution, iterations, no_reference, reference_max_gb, log, readings, threads, json_path,
-            accuracy, full, seeds, loop5, courses, sets, workdir):
+def command(particles, resolution, iterations, no_reference, reference_max_gb, log, readings, threads, separate,
+            json_path, accuracy, full, seeds, loop5, courses, sets, workdir):
     """Seconds per DP-SLAM iteration (mean, p95), cells traced per second and peak memory.
 
     Runs the shared-grid filter and, at the same settings, the naive reference that keeps
@@ -97,7 +101,7 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
     click.echo(f"fastmap bench: {len(ns) * len(res)} configurations, {each} each, threads {ts}", err=True)
     rows = run_table(ns, res, iterations, reference=not no_reference, reference_max_gb=reference_max_gb,
                      log=Path(log) if log else None, progress=lambda s: click.echo(s, err=True),
-                     readings=readings, threads=tuple(ts))
+                     readings=readings, threads=tuple(ts), interleave=not separate)
     click.echo(format_table(rows))
     if json_path:
         write_json(json_path, rows, indent=2)

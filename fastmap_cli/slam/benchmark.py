@@ -91,19 +91,27 @@ def every_sensor(its, description: dict, params) -> list:
     return out
 
 
-def run_one(log: Path, particles: int, resolution: float, impl: str, iterations: int, seed: int = 0,
-            readings: str = "full", threads: int = 1) -> dict:
-    """Time one configuration in this process; returns one table row."""
+def run_interleaved(log: Path, particles: int, resolution: float, impl: str, iterations: int, seed: int = 0,
+                    readings: str = "full", threads: tuple[int, ...] = (1,)) -> list[dict]:
+    """Time the shared grid at every thread count of ``threads`` on the same iterations, in
+    this process; returns one row per thread count.
+
+    With several counts the log is run once per count, each run switching the thread count
+    every iteration (run k times iteration i on ``threads[(i + k) % T]``): the filter gives
+    the same particles and maps on any number of threads, so every iteration is timed once on
+    each count, and a change in the machine's speed (a shared host's load moves it by 10-50 %
+    within minutes) falls on all counts alike. Peak memory is then the process's, for all.
+    """
     from fastmap_cli.slam import inputs as I
     from fastmap_cli.slam import run as R
     from fastmap_cli.slam.filters.particle import ParticleFilter
     from fastmap_cli.slam.models import observation as ob
     from fastmap_cli.slam.models.motion import OmniMotion
     from fastmap_cli.slam.params import SlamParams
-    from fastmap_cli.slam.sharedmap.dpmap import SharedMap
+    from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
     from fastmap_cli.slam.sharedmap.reference import NaiveMap
 
-    jit_s = R.warm_up(threads)
+    jit_s = R.warm_up(max(threads))
     params = SlamParams(particles=particles, resolution=resolution, prior="none", seed=seed)
     params.model.readings = "latest" if readings == "full" else readings
     data = I.read_log(log)
@@ -114,40 +122,45 @@ def run_one(log: Path, particles: int, resolution: float, impl: str, iterations:
     start = np.asarray(data.course.start, np.float64)
     x0, y0, x1, y1 = data.course.world
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
-
     geo = GridGeometry.covering(cx - MAP_SIZE / 2, cy - MAP_SIZE / 2, cx + MAP_SIZE / 2, cy + MAP_SIZE / 2, resolution)
     model = ob.model_from_params(params)
     cls = SharedMap if impl == "shared" else NaiveMap
+    motion = OmniMotion(params.motion, float(data.description["wheels"]["base_radius"]))
     if impl == "naive":
         # warm the reference's own kernels too
         w = NaiveMap(2, GridGeometry(0, 0, 0.1, 8, 8), model)
-        f = ParticleFilter(w, (0.4, 0.4, 0.0), np.random.default_rng(0), OmniMotion(params.motion, 0.17), params.filter)
+        f = ParticleFilter(w, (0.4, 0.4, 0.0), np.random.default_rng(0), motion, params.filter)
         t = time.perf_counter()
         f.step(I.Iteration(0.0, 0.3, np.array([0.05, 0, 0]), np.zeros(1), _tiny_beam(its)))
         jit_s += time.perf_counter() - t
-    dpmap = cls(particles, geo, model, threads=threads)   # NaiveMap takes and ignores threads
-    R.settle_memory()
-    pf = ParticleFilter(dpmap, start, np.random.default_rng(seed),
-                        OmniMotion(params.motion, float(data.description["wheels"]["base_radius"])), params.filter,
-                        keep_history=False)
-    seconds = []
-    for it in its:
-        st = pf.step(it)
-        seconds.append(st.seconds)
+    seconds = np.zeros((len(threads), len(its)))
+    map_mb = 0.0
+    for k in range(len(threads)):
+        dpmap = cls(particles, geo, model, threads=max(threads))   # NaiveMap takes and ignores threads
+        R.settle_memory()
+        pf = ParticleFilter(dpmap, start, np.random.default_rng(seed), motion, params.filter, keep_history=False)
+        for i, it in enumerate(its):
+            c = (i + k) % len(threads)
+            dpmap.threads = threads[c]
+            seconds[c, i] = pf.step(it).seconds
+        map_mb = max(map_mb, dpmap.nbytes() / 2**20)
+        del pf, dpmap
     cells = _cells_traced(its, params, geo, start) * particles
-    sec = np.asarray(seconds)
-    return {
-        "impl": impl, "particles": particles, "resolution": resolution, "threads": threads, "iterations": len(its),
-        "map_cells": geo.n_cells, "readings": readings,
-        "beams_per_iteration": float(np.mean([len(i.beams) for i in its])),
-        "sonar_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 1) for i in its])),
-        "ir_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 0) for i in its])),
-        "mean_s": float(sec.mean()), "p95_s": float(np.percentile(sec, 95)),
-        "cells_per_s": float(cells.sum() / sec.sum()), "jit_s": jit_s,
-        "peak_memory_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
-        "map_memory_mb": dpmap.nbytes() / 2**20,
-    }
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rows = []
+    for c, t in enumerate(threads):
+        sec = seconds[c]
+        rows.append({
+            "impl": impl, "particles": particles, "resolution": resolution, "threads": t, "iterations": len(its),
+            "interleaved_with": [u for u in threads if u != t], "map_cells": geo.n_cells, "readings": readings,
+            "beams_per_iteration": float(np.mean([len(i.beams) for i in its])),
+            "sonar_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 1) for i in its])),
+            "ir_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 0) for i in its])),
+            "mean_s": float(sec.mean()), "p95_s": float(np.percentile(sec, 95)),
+            "cells_per_s": float(cells.sum() / sec.sum()), "jit_s": jit_s,
+            "peak_memory_mb": peak, "map_memory_mb": map_mb,
+        })
+    return rows
 
 
 def _tiny_beam(its):
@@ -166,34 +179,37 @@ def naive_bytes(particles: int, resolution: float) -> int:
 
 def run_table(particles=(10, 100, 1000, 10000), resolutions=(0.05, 0.10), iterations: int = 0,
               reference: bool = True, reference_max_gb: float = 6.0, log: Path | None = None,
-              progress=print, readings: str = "full", threads=(1,)) -> list[dict]:
+              progress=print, readings: str = "full", threads=(1,), interleave: bool = True) -> list[dict]:
     """Every configuration in its own subprocess; rows for the shared grid (one per thread
-    count, run one after the other) and the reference (one thread)."""
+    count: with ``interleave``, timed in one process on alternate iterations, see
+    ``run_interleaved``; else each in its own process, one after the other) and the
+    reference (one thread)."""
     tmp = Path(tempfile.gettempdir()) / "fastmap-bench"
     tmp.mkdir(exist_ok=True)
     log = make_log(log or tmp / "assault-seed0.mcap")
     rows = []
     for res in resolutions:
         for n in particles:
-            runs = [("shared", t) for t in threads]
+            together = interleave and len(threads) > 1
+            runs = [("shared", tuple(threads))] if together else [("shared", (t,)) for t in threads]
             if reference:
-                runs.append(("naive", 1))
-            for impl, t in runs:
+                runs.append(("naive", (1,)))
+            for impl, ts in runs:
                 if impl == "naive" and naive_bytes(n, res) > reference_max_gb * 2**30:
                     rows.append({"impl": impl, "particles": n, "resolution": res, "threads": 1, "skipped":
                                  f"needs {naive_bytes(n, res) / 2**30:.1f} GiB of grids (> {reference_max_gb:g})"})
                     progress(f"  {impl:6s} N={n:<6d} res={res:.2f}: skipped ({rows[-1]['skipped']})")
                     continue
                 cmd = [sys.executable, "-m", "fastmap_cli.slam.benchmark", "--one", str(log), str(n), str(res), impl,
-                       str(iterations), readings, str(t)]
-                env = dict(os.environ, NUMBA_NUM_THREADS=str(t), OMP_NUM_THREADS="1")
+                       str(iterations), readings, ",".join(map(str, ts))]
+                env = dict(os.environ, NUMBA_NUM_THREADS=str(max(ts)), OMP_NUM_THREADS="1")
                 done = subprocess.run(cmd, capture_output=True, text=True, env=env)
                 if done.returncode != 0:
                     raise RuntimeError(f"benchmark run failed: {done.stderr.strip().splitlines()[-1:]}")
-                row = json.loads(done.stdout.strip().splitlines()[-1])
-                rows.append(row)
-                progress(f"  {impl:6s} N={n:<6d} res={res:.2f} threads={t}: {row['mean_s']:.4f} s/iteration "
-                         f"(p95 {row['p95_s']:.4f}), {row['peak_memory_mb']:.0f} MB")
+                for row in json.loads(done.stdout.strip().splitlines()[-1]):
+                    rows.append(row)
+                    progress(f"  {impl:6s} N={n:<6d} res={res:.2f} threads={row['threads']}: {row['mean_s']:.4f} "
+                             f"s/iteration (p95 {row['p95_s']:.4f}), {row['peak_memory_mb']:.0f} MB")
     by = {(r["particles"], r["resolution"]): r for r in rows if r["impl"] == "naive" and "mean_s" in r}
     one = {(r["particles"], r["resolution"]): r for r in rows if r["impl"] == "shared" and r["threads"] == 1}
     for r in rows:
@@ -292,8 +308,8 @@ def main(argv=None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--one":
         log, n, res, impl, iters, readings = argv[1], int(argv[2]), float(argv[3]), argv[4], int(argv[5]), argv[6]
-        threads = int(argv[7]) if len(argv) > 7 else 1
-        print(json.dumps(run_one(Path(log), n, res, impl, iters, readings=readings, threads=threads)))
+        threads = tuple(int(t) for t in argv[7].split(",")) if len(argv) > 7 else (1,)
+        print(json.dumps(run_interleaved(Path(log), n, res, impl, iters, readings=readings, threads=threads)))
         return
     raise SystemExit("use benchmarks/bench_slam.py or `fastmap bench`")
 

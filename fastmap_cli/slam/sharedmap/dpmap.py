@@ -188,7 +188,7 @@ class SharedMap:
     def _piece_views(self):
         """The threads' dense views, one row per thread (allocated once: a fresh array per
         iteration would cost its page faults every time)."""
-        if self._views is None:
+        if self._views is None or self._views[0].shape[0] != self.threads:   # threads may be set anew
             shape = (self.threads, self.geo.n_cells)
             self._views = (np.empty(shape, np.float32), np.empty(shape, np.float32), np.empty(shape, np.int32))
         return self._views
