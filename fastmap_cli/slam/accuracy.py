@@ -131,19 +131,31 @@ def _one_line(case: Case, m: dict) -> str:
             f" F1 {m.get('map_f1', float('nan')):.2f}, {m['seconds_per_iteration_mean']:.3f} s/it")
 
 
+def _object_found(obj: dict) -> bool:
+    """A changed object is found when it is erased where the prior had it and mapped where the truth has it."""
+    ok = True
+    if obj.get("prior_cells", 0) > 0:
+        ok &= bool(obj.get("erased"))
+    if obj.get("true_cells", 0) > 0:
+        ok &= bool(obj.get("detected"))
+    return ok
+
+
 def _found_share(runs: list[dict]) -> float:
-    """Share of changed objects found over all runs: erased where the prior had it, mapped where the truth has it."""
-    found = total = 0
+    """Share of changed objects found over all runs."""
+    found = [_object_found(obj) for m in runs for obj in m.get("changed_objects") or []]
+    return sum(found) / len(found) if found else float("nan")
+
+
+def _missed_objects(runs: list[dict]) -> dict[str, int]:
+    """Changed object id -> in how many runs it was not found (objects found in every run left out)."""
+    missed: dict[str, int] = {}
     for m in runs:
         for obj in m.get("changed_objects") or []:
-            ok = True
-            if obj.get("prior_cells", 0) > 0:
-                ok &= bool(obj.get("erased"))
-            if obj.get("true_cells", 0) > 0:
-                ok &= bool(obj.get("detected"))
-            found += ok
-            total += 1
-    return found / total if total else float("nan")
+            if not _object_found(obj):
+                key = f"{obj['id']} ({obj['change']})"
+                missed[key] = missed.get(key, 0) + 1
+    return missed
 
 
 def summarise(case: Case, runs: list[dict]) -> dict:
@@ -172,6 +184,7 @@ def summarise(case: Case, runs: list[dict]) -> dict:
         "map_f1_median": float(np.median([m.get("map_f1", np.nan) for m in runs])),
         "map_f1_worst": float(np.min([m.get("map_f1", np.nan) for m in runs])),
         "changed_found_share": _found_share(runs),
+        "changed_missed": _missed_objects(runs),
         "ate_ratio": ratio,
     })
     return row
@@ -189,6 +202,10 @@ def format_table(rows: list[dict]) -> str:
                        f" {r['ate_m_median']:>6.3f} {r['final_pose_error_m_median']:>7.3f}"
                        f" {r['map_precision_median']:>5.2f} {r['map_recall_median']:>5.2f} {r['map_f1_median']:>5.2f}"
                        f" {ch:>7} {r['seconds_per_iteration']:>6.3f}")
+        for r in sim:
+            if r.get("changed_missed"):
+                out.append(f"{r['case']}: changed objects not found (in how many of {len(r['seeds'])} seeds): "
+                           + ", ".join(f"{k} {v}" for k, v in sorted(r["changed_missed"].items())))
     for r in rows:
         if r["kind"] == "reference":
             out.append(f"{r['case']}: scan consistency {r['scan_consistency']:.3f}; closure score"
