@@ -37,11 +37,10 @@ def digest(result: Path) -> str:
     return h.hexdigest()
 
 
-# The pinned results, one digest per kind of host: a run's last bits depend on the host's
-# floating point (numpy chooses its array math - np.sin, np.cos, np.power on arrays - by CPU,
-# and results differ in the last bits, e.g. between AVX-512 and AVX2-only hosts). Commit
-# 848dfa0's code, run again on each host, gives that host's digest; a change to the results
-# changes the digest on every host.
+# The pinned results, one digest per kind of host: a run's last bits depend on the host (not
+# on the numba / numpy versions tried; likely numpy's array math - np.sin, np.cos, np.power on
+# arrays - which numpy chooses by CPU, AVX-512 or not). Commit 848dfa0's code, run again on each
+# host, gives that host's digest; a change to the results changes the digest on every host.
 CORRIDOR_30 = ("dd8ef94790ba412cbbd7acd48d96db163ca3269ce5c824b00869b9cb4cec3c55",   # 2026-12-15 host
                "bd7dd5508b33ff1d2989dfa7cacb08567b692e8d5e80e31d97ce222b92d57cda")   # AMD EPYC, AVX2 (2026-12-22)
 

@@ -147,20 +147,18 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
         del pf, dpmap
     cells = _cells_traced(its, params, geo, start) * particles
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    rows = []
-    for c, t in enumerate(threads):
-        sec = seconds[c]
-        rows.append({
-            "impl": impl, "particles": particles, "resolution": resolution, "threads": t, "iterations": len(its),
-            "interleaved_with": [u for u in threads if u != t], "map_cells": geo.n_cells, "readings": readings,
-            "beams_per_iteration": float(np.mean([len(i.beams) for i in its])),
-            "sonar_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 1) for i in its])),
-            "ir_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 0) for i in its])),
-            "mean_s": float(sec.mean()), "p95_s": float(np.percentile(sec, 95)),
-            "cells_per_s": float(cells.sum() / sec.sum()), "jit_s": jit_s,
-            "peak_memory_mb": peak, "map_memory_mb": map_mb,
-        })
-    return rows
+    shared = {  # what the rows of all thread counts have in common
+        "impl": impl, "particles": particles, "resolution": resolution, "iterations": len(its),
+        "map_cells": geo.n_cells, "readings": readings,
+        "beams_per_iteration": float(np.mean([len(i.beams) for i in its])),
+        "sonar_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 1) for i in its])),
+        "ir_per_iteration": float(np.mean([np.sum(i.beams[:, 0] == 0) for i in its])),
+        "jit_s": jit_s, "peak_memory_mb": peak, "map_memory_mb": map_mb,
+    }
+    return [{**shared, "threads": t, "interleaved_with": [u for u in threads if u != t],
+             "mean_s": float(sec.mean()), "p95_s": float(np.percentile(sec, 95)),
+             "cells_per_s": float(cells.sum() / sec.sum())}
+            for t, sec in zip(threads, seconds)]
 
 
 def _tiny_beam(its):
@@ -188,9 +186,9 @@ def run_table(particles=(10, 100, 1000, 10000), resolutions=(0.05, 0.10), iterat
     tmp.mkdir(exist_ok=True)
     log = make_log(log or tmp / "assault-seed0.mcap")
     rows = []
+    together = interleave and len(threads) > 1
     for res in resolutions:
         for n in particles:
-            together = interleave and len(threads) > 1
             runs = [("shared", tuple(threads))] if together else [("shared", (t,)) for t in threads]
             if reference:
                 runs.append(("naive", (1,)))
