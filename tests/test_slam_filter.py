@@ -14,7 +14,7 @@ from fastmap_cli.slam.metrics import interpolate_poses
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import SharedMap
-from fastmap_cli.slam.sharedmap.prior import prior_arrays
+from fastmap_cli.slam.sharedmap.prior import prior_arrays, prior_surfaces
 
 
 @pytest.fixture(scope="module")
@@ -113,3 +113,34 @@ def test_the_filter_keeps_many_parents(logs, tmp_path):
     # the thesis's failure: no particle ever had more than one child
     assert m["mean_distinct_parents_when_resampled"] < 40
     assert m["min_distinct_parents_when_resampled"] >= 2
+
+
+def _summed_loglik(data, its, geo, course, params, offsets, surfaces):
+    ps, walls = prior_surfaces(course, geo) if surfaces else (None, None)
+    pd, ph = prior_arrays(course, geo, params.map, walls=walls)
+    model = ob.model_from_params(params)
+    total = np.zeros(len(offsets))
+    for it in its:
+        if len(it.beams) == 0:
+            continue
+        m = SharedMap(len(offsets), geo, model, prior_d=pd, prior_h=ph, prior_s=ps)
+        true = interpolate_poses(it.t0 + it.taus * (it.t1 - it.t0), data.truth_t, data.truth)
+        total += m.evaluate(true[None, :, :] + offsets[:, None, :], it.beams)[0]
+    return total
+
+
+def test_prior_surfaces_place_the_true_pose_within_a_cell(logs):
+    """Noise-free readings in the true map, shifts of 2 cm (less than half a 5 cm cell) and
+    1.5 degrees: with the prior's walls as lines (``map.prior_surfaces``) the true
+    trajectory beats every shift, by more than it does when a stop is expected mid-piece."""
+    params = SlamParams(prior="auto")
+    data = I.read_log(logs["ideal"])
+    course = load_course("assault")
+    its = I.build_iterations(data, params)
+    geo = I.make_geometry(course, course.start, None, params)
+    offsets = np.array([[0, 0, 0], [0.02, 0, 0], [-0.02, 0, 0], [0, 0.02, 0], [0, -0.02, 0],
+                        [0, 0, 0.026], [0, 0, -0.026]])
+    lines = _summed_loglik(data, its, geo, course, params, offsets, True)
+    cells = _summed_loglik(data, its, geo, course, params, offsets, False)
+    assert np.all(lines[0] > lines[1:]), lines - lines[0]
+    assert np.min(lines[0] - lines[1:]) > np.min(cells[0] - cells[1:]), (lines - lines[0], cells - cells[0])

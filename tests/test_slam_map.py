@@ -69,17 +69,25 @@ def drive(maps, rng, n, iterations, geo, check=None, free=False):
 
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 16), iterations=st.integers(1, 40),
-       fade=st.sampled_from([1.0, 0.9]), with_prior=st.booleans(), free=st.booleans())
-def test_shared_grid_equals_grid_per_particle(seed, n, iterations, fade, with_prior, free):
+       fade=st.sampled_from([1.0, 0.9]), with_prior=st.booleans(), free=st.booleans(), surfaces=st.booleans())
+def test_shared_grid_equals_grid_per_particle(seed, n, iterations, fade, with_prior, free, surfaces):
     rng = np.random.default_rng(seed)
     geo = GridGeometry(0.0, 0.0, 0.05, 40, 32)
     model = ob.model_vector(0.1, 1.0 / 3.0, robust=bool(rng.integers(2)), share_stops=bool(rng.integers(2)))
-    prior_d = prior_h = None
+    prior_d = prior_h = prior_s = None
     if with_prior:
         prior_d = (rng.random(geo.n_cells) * 0.15).astype(np.float32)
         prior_h = ((rng.random(geo.n_cells) < 0.1) * 7.0).astype(np.float32)
-    shared = SharedMap(n, geo, model, prior_d=prior_d, prior_h=prior_h, fade=fade, pool_slots=64)
-    naive = NaiveMap(n, geo, model, prior_d=prior_d, prior_h=prior_h, fade=fade)
+    if surfaces:   # random wall lines through some cells' middles
+        prior_s = np.full((geo.n_cells, 3), np.nan)
+        some = rng.random(geo.n_cells) < 0.3
+        ang = rng.uniform(-np.pi, np.pi, geo.n_cells)
+        cx = geo.x0 + (np.arange(geo.n_cells) % geo.nx + 0.5) * geo.resolution
+        cy = geo.y0 + (np.arange(geo.n_cells) // geo.nx + 0.5) * geo.resolution
+        prior_s[some, 0], prior_s[some, 1] = np.cos(ang[some]), np.sin(ang[some])
+        prior_s[some, 2] = prior_s[some, 0] * cx[some] + prior_s[some, 1] * cy[some]
+    shared = SharedMap(n, geo, model, prior_d=prior_d, prior_h=prior_h, prior_s=prior_s, fade=fade, pool_slots=64)
+    naive = NaiveMap(n, geo, model, prior_d=prior_d, prior_h=prior_h, prior_s=prior_s, fade=fade)
 
     def compare(it):
         for j in range(n):

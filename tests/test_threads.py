@@ -66,6 +66,17 @@ def test_two_threads_keep_the_pinned_results_of_one(logs, tmp_path, threaded_cal
     _same_run(tmp_path / "t1", tmp_path / "t3")
 
 
+def test_prior_surfaces_on_threads(logs, tmp_path, threaded_calls):
+    """``map.prior_surfaces`` changes the scores (not the pinned results) and gives the same
+    results on 1 and 2 threads."""
+    p = SlamParams(particles=30, seed=5).with_overrides(["map.prior_surfaces=true"])
+    for t in (1, 2):
+        run_slam(logs["corridor"], p, tmp_path / f"t{t}", threads=t)
+    assert threaded_calls["evaluate"] >= 15
+    assert digest(tmp_path / "t1" / "result.mcap") not in CORRIDOR_30
+    _same_run(tmp_path / "t1", tmp_path / "t2")
+
+
 def test_laser_candidates_and_two_levels_on_threads(logs, tmp_path, threaded_calls):
     """The laser defaults (candidates culled in passes: scored on one thread, written on
     threads), candidates without culling (scored on threads too), the hierarchy, and

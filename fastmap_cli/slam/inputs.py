@@ -35,7 +35,7 @@ from fastmap_cli.slam.models.motion import OmniMotion
 from fastmap_cli.slam.models.odometry import OdometryMotion, odometry_deltas
 from fastmap_cli.slam.params import FilterParams, SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
-from fastmap_cli.slam.sharedmap.prior import prior_arrays
+from fastmap_cli.slam.sharedmap.prior import prior_arrays, prior_surfaces
 
 NEEDED = "/motor/pots"
 RANGE_TOPICS = ("/ir/adc", "/us/ticks")
@@ -85,6 +85,7 @@ class Job:
     prior_course: object | None = None
     truth_course: object | None = None
     meta: dict = dataclasses.field(default_factory=dict)   # result.mcap metadata
+    prior_surface: np.ndarray | None = None   # (ny * nx, 3) the prior walls' lines (``map.prior_surfaces``)
 
 
 def load_job(log_path, params: SlamParams) -> Job:
@@ -134,14 +135,17 @@ def omni_job(data: LogData, params: SlamParams, iterations, prior_course, frame,
     """The Job of a robot / simulator log from its iterations (a list, or the online mode's growing
     sequence with its ``times`` and ``reference``); ``path_xy`` (P, 2) sizes a grid without a frame."""
     geo = budget.checked_geometry(make_geometry, frame, start, path_xy, params, data.path)
-    prior = prior_arrays(prior_course, geo, params.map) if prior_course is not None else None
+    surface = walls = None
+    if prior_course is not None and params.map.prior_surfaces:
+        surface, walls = prior_surfaces(prior_course, geo)
+    prior = prior_arrays(prior_course, geo, params.map, walls=walls) if prior_course is not None else None
     model = ob.model_from_params(params)
     return Job(kind="omni", data=data, iterations=iterations,
                times=np.array([it.t1 for it in iterations]) if times is None else times,
                start=start, reference=reference, geometry=geo, model=model, prior=prior,
                motion=OmniMotion(params.motion, float(data.description["wheels"]["base_radius"])),
                filter_params=params.filter, prior_course=prior_course, truth_course=data.course,
-               meta=_meta(data.description, data.metadata, params))
+               meta=_meta(data.description, data.metadata, params), prior_surface=surface)
 
 
 @dataclass(frozen=True)

@@ -120,6 +120,7 @@ class MapParams:
     margin: float = 1.0               # m of grid around the world / the path
     size: float = 15.0                # m, square grid centred on the start when no course is known
     occupied_threshold: float = 0.5
+    prior_surfaces: bool = False      # a prior wall's stop expected where a line crosses it, not mid-cell
 
 
 @dataclass

@@ -73,8 +73,8 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
 
 def new_map(job, n: int, params: SlamParams, threads: int = 1) -> SharedMap:
     prior_d, prior_h = job.prior if job.prior is not None else (None, None)
-    return SharedMap(n, job.geometry, job.model, prior_d=prior_d, prior_h=prior_h, fade=params.map.fade,
-                     threads=threads)
+    return SharedMap(n, job.geometry, job.model, prior_d=prior_d, prior_h=prior_h, prior_s=job.prior_surface,
+                     fade=params.map.fade, threads=threads)
 
 
 class Loop:

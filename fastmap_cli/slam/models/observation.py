@@ -178,14 +178,36 @@ def cell_term(tau, x, s_enter, d, h, r, sigma, tweak_d, tweak_h, k_sigma):
     Returns ``(tau_after, p)``: the optical depth after the cell and the cell's
     contribution ``P(stop here) * N(r; mid, sigma_eff)`` (0 before the window).
     """
-    a = x * stop_rate(d, h, tweak_d, tweak_h)
     mid = s_enter + 0.5 * x
     se = math.sqrt(sigma * sigma + x * x / 12.0)
+    return cell_term_at(tau, x, mid, se, d, h, r, tweak_d, tweak_h, k_sigma)
+
+
+@njit(cache=True, inline="always")
+def cell_term_at(tau, x, mid, se, d, h, r, tweak_d, tweak_h, k_sigma):
+    """``cell_term`` with the stop expected at ``mid`` (m along the line) with spread ``se`` (m)."""
+    a = x * stop_rate(d, h, tweak_d, tweak_h)
     if mid + k_sigma * se < r:
         return tau + a, 0.0
     z = (r - mid) / se
     p = math.exp(-tau) * (-math.expm1(-a)) * (INV_SQRT_2PI / se) * math.exp(-0.5 * z * z)
     return tau + a, p
+
+
+@njit(cache=True, inline="always")
+def surface_stop(na, nb, nc, ox, oy, ca, sa, s_enter, x):
+    """Where (m along the line) a line from ``(ox, oy)`` heading ``(ca, sa)`` crosses the wall
+    ``na * x + nb * y = nc`` (unit normal), kept within its piece ``[s_enter, s_enter + x]``
+    of the cell (the middle of the piece when the line runs along the wall)."""
+    den = na * ca + nb * sa
+    if abs(den) < 1e-9:
+        return s_enter + 0.5 * x
+    t = (nc - na * ox - nb * oy) / den
+    if t < s_enter:
+        return s_enter
+    if t > s_enter + x:
+        return s_enter + x
+    return t
 
 
 @njit(cache=True, inline="always")

@@ -7,7 +7,8 @@ this one function is what keeps the two bit-identical.
 
 Dense map arguments, all of shape (ny * nx,): ``vd, vh`` float32
 observed distance (m) and stops, ``vs`` int32 iteration stamp of the last write (for
-fading); ``pd, ph`` float32 prior evidence, never faded.
+fading); ``pd, ph`` float32 prior evidence, never faded; ``ps`` float64 (ny * nx, 3) the
+prior walls' lines per cell (NaN: none), or (1, 3) when the prior's surfaces are not used.
 """
 
 from __future__ import annotations
@@ -22,13 +23,17 @@ from fastmap_cli.slam.models.raytrace import trace_line
 
 
 @njit(cache=True, nogil=True, inline="always")
-def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now, r, sigma, lead,
-                  tweak_d, tweak_h, k_sigma, tau_max):
+def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca, sa, fade_pow, fading, now, r,
+                  sigma, lead, tweak_d, tweak_h, k_sigma, tau_max):
     """The stop-sum of a traced line of n cells for a reading r (thesis eq. 4.2).
 
     ``lead`` is :func:`observation.window_lead` for this line: cells whose middle lies
     more than ``lead`` before r only add optical depth (no square root, no exponentials).
     Without ``fading`` the stamps are not read (every age gives the same value then).
+    With ``surf``, a cell that holds a prior wall (``ps[c]`` = its line ``(na, nb, nc)``,
+    not NaN) expects the stop where the line (from ``(ox, oy)`` heading ``(ca, sa)``)
+    crosses that wall (``observation.surface_stop``), spread by the sensor's sigma alone
+    (not by the length of the line's piece of the cell).
     """
     tau = 0.0
     psum = 0.0
@@ -44,7 +49,11 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now
         else:
             if ob.past_window(s_in[i], x, r, sigma, k_sigma):
                 break
-            tau, p = ob.cell_term(tau, x, s_in[i], d, h, r, sigma, tweak_d, tweak_h, k_sigma)
+            if surf and ps[c, 0] == ps[c, 0]:
+                mid = ob.surface_stop(ps[c, 0], ps[c, 1], ps[c, 2], ox, oy, ca, sa, s_in[i], x)
+                tau, p = ob.cell_term_at(tau, x, mid, sigma, d, h, r, tweak_d, tweak_h, k_sigma)
+            else:
+                tau, p = ob.cell_term(tau, x, s_in[i], d, h, r, sigma, tweak_d, tweak_h, k_sigma)
             psum += p
         if tau > tau_max:
             break
@@ -77,7 +86,7 @@ CULLED = -1.0e7          # a culled candidate's log likelihood: CULLED + its par
 
 
 @njit(cache=True, nogil=True)
-def quick_stage(j, vd, vh, vs, pd, ph, fade_pow, fading, now, grid, slot_poses, beams, model, cells, seg,
+def quick_stage(j, vd, vh, vs, pd, ph, ps, fade_pow, fading, now, grid, slot_poses, beams, model, cells, seg,
                 s_in, bests, passes, cull):
     """DP-SLAM's quick passes over candidate j: each reading scored only over the last
     ``model[M_QUICK_WINDOW]`` m before its range (and the likelihood window past it), with
@@ -92,6 +101,7 @@ def quick_stage(j, vd, vh, vs, pd, ph, fade_pow, fading, now, grid, slot_poses, 
     k_sigma = model[ob.M_K_SIGMA]
     tau_max = model[ob.M_TAU_MAX]
     window = model[ob.M_QUICK_WINDOW]
+    surf = ps.shape[0] > 1
     n_beams = beams.shape[0]
     quick = 0.0
     done = 0
@@ -110,10 +120,13 @@ def quick_stage(j, vd, vh, vs, pd, ph, fade_pow, fading, now, grid, slot_poses, 
             best_p = -1.0
             for k in range(n_lines):
                 ang = ob.fan_angle(oyaw, beams[b, ob.B_HALF], n_lines, k)
-                n = trace_line(ox + skip * math.cos(ang), oy + skip * math.sin(ang), ang, length, gx0, gy0, res, nx,
-                               ny, cells, seg, s_in)
-                psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now, rr, sigma,
-                                     lead, tweak_d, tweak_h, k_sigma, tau_max)
+                ca = math.cos(ang)
+                sa = math.sin(ang)
+                sx = ox + skip * ca
+                sy = oy + skip * sa
+                n = trace_line(sx, sy, ang, length, gx0, gy0, res, nx, ny, cells, seg, s_in)
+                psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, sx, sy, ca, sa, fade_pow,
+                                     fading, now, rr, sigma, lead, tweak_d, tweak_h, k_sigma, tau_max)
                 if psum > best_p:
                     best_p = psum
             quick += ob.reading_log_likelihood(best_p, beams[b, ob.B_EPS], beams[b, ob.B_UNIFORM])
@@ -132,7 +145,7 @@ def new_bests():
 
 
 @njit(cache=True, nogil=True)
-def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, grid, slot_poses, beams, model,
+def score_particle(j, vd, vh, vs, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model,
                    cells, seg, s_in, lp, bests, best_out, inlier_out, share_out):
     """Log likelihood of particle j's readings in the dense map ``(vd, vh, vs)`` over the prior.
 
@@ -158,12 +171,15 @@ def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, grid, slot_poses, beams
     robust = model[ob.M_ROBUST] > 0.0
     share = model[ob.M_SHARE] > 0.0
     fading = fade_pow.shape[0] > 1 and fade_pow[1] != 1.0
+    surf = ps.shape[0] > 1
+    ca = 1.0
+    sa = 0.0
     n_beams = beams.shape[0]
     passes = min(max(int(model[ob.M_PASSES]), 1), MAX_PASSES)
     cull = model[ob.M_CULL]
     culling = cull > 0.0 and n_beams > 0
     if culling and model[ob.M_QUICK_WINDOW] > 0.0:
-        culled, value = quick_stage(j, vd, vh, vs, pd, ph, fade_pow, fading, now, grid, slot_poses, beams,
+        culled, value = quick_stage(j, vd, vh, vs, pd, ph, ps, fade_pow, fading, now, grid, slot_poses, beams,
                                     model, cells, seg, s_in, bests, passes, cull)
         if culled:
             return value
@@ -204,8 +220,11 @@ def score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, grid, slot_poses, beams
             for k in range(n_lines):
                 ang = ob.fan_angle(oyaw, half, n_lines, k)
                 n = trace_line(ox, oy, ang, length, gx0, gy0, res, nx, ny, cells, seg, s_in)
-                psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, fade_pow, fading, now, r, sigma, lead,
-                                     tweak_d, tweak_h, k_sigma, tau_max)
+                if surf:
+                    ca = math.cos(ang)
+                    sa = math.sin(ang)
+                psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca, sa, fade_pow,
+                                     fading, now, r, sigma, lead, tweak_d, tweak_h, k_sigma, tau_max)
                 lp[k] = psum
                 if psum > best_p:
                     best_p = psum

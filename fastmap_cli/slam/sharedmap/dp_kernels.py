@@ -67,19 +67,19 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
     toff, tcls, tcnt = tables
     slots, fv = pool
     rd, rh, rs = root
-    pd, ph = prior
+    pd, ph, ps = prior
     # lay cost 0: every node with particles below is laid (scoring reads the view alone)
     events, room, _ = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
     undo, marks = walk.undo_stack(room, events.shape[0])
     score_events(events, 0, events.shape[0], start, items, toff, tcls, slots, rd, rh, rs, undo, marks,
-                 np.int64(0), 0, pd, ph, fade_pow, now, grid, slot_poses, beams, model, max_cells, new_bests(),
+                 np.int64(0), 0, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, new_bests(),
                  loglik_out, best_out, inlier_out, share_out)
 
 
 @njit(cache=True, nogil=True)
 def score_events(events, q0, q1, start, items, toff, tcls, slots, vd, vh, vs, undo, marks, top, depth,
-                 pd, ph, fade_pow, now, grid, slot_poses, beams, model, max_cells, bests,
+                 pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, bests,
                  loglik_out, best_out, inlier_out, share_out):
     """Walk ``events[q0:q1]`` over the dense view ``(vd, vh, vs)`` (standing at ``top, depth``
     of the undo stack), scoring the particles ``items[start[v]:start[v + 1]]`` of every node
@@ -95,7 +95,7 @@ def score_events(events, q0, q1, start, items, toff, tcls, slots, vd, vh, vs, un
             top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
             for k in range(start[v], start[v + 1]):
                 j = items[k]
-                loglik_out[j] = score_particle(j, vd, vh, vs, pd, ph, fade_pow, now, grid,
+                loglik_out[j] = score_particle(j, vd, vh, vs, pd, ph, ps, fade_pow, now, grid,
                                                slot_poses, beams, model, cells, seg, s_in, lp, bests, best_out,
                                                inlier_out, share_out)
         else:

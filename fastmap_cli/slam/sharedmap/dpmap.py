@@ -72,13 +72,16 @@ class SharedMap:
 
     def __init__(self, n_particles: int, geometry: GridGeometry, model: np.ndarray, *,
                  prior_d: np.ndarray | None = None, prior_h: np.ndarray | None = None,
+                 prior_s: np.ndarray | None = None,
                  fade: float = 1.0, pool_slots: int | None = None, write_estimate: float = 0.7,
                  threads: int = 1, reserve: float = 1.0):
         """``write_estimate`` scales the estimate of the cells one survivor writes, which sizes
         a fresh node's table and decides which nodes the writing walk lays (``walk``).
         ``threads`` > 1 scores and writes on that many threads (``threaded``; the same
         results as one thread, bit for bit); ``reserve`` scales their writing tables' first
-        sizes (``threaded.insert``)."""
+        sizes (``threaded.insert``). ``prior_d, prior_h`` (ny * nx,) are the prior evidence
+        (``prior.prior_arrays``), ``prior_s`` (ny * nx, 3) the prior walls' lines that scoring
+        uses (``prior.prior_surfaces``; None: not used)."""
         self.n = int(n_particles)
         self.threads = max(1, int(threads))
         self.reserve = float(reserve)
@@ -97,7 +100,8 @@ class SharedMap:
         self.root = (np.zeros(nc, np.float32), np.zeros(nc, np.float32), np.zeros(nc, np.int32))
         pd = np.zeros(nc, np.float32) if prior_d is None else np.ascontiguousarray(prior_d, np.float32).reshape(nc)
         ph = np.zeros(nc, np.float32) if prior_h is None else np.ascontiguousarray(prior_h, np.float32).reshape(nc)
-        self.prior = (pd, ph)
+        ps = np.full((1, 3), np.nan) if prior_s is None else np.ascontiguousarray(prior_s, np.float64).reshape(nc, 3)
+        self.prior = (pd, ph, ps)
         self.fade_pow = ob.fade_table(fade)
         self.node = np.zeros(self.n, np.int32)
         self.now = 0

@@ -7,13 +7,20 @@ inside the world counts as ``prior_empty`` beams that crossed it (d = prior_empt
 h = 0). Cells inside closed objects (never observable) and outside the world stay unknown.
 Observations add to these values, so enough of them erase an object that is not there or add
 one that is.
+
+The prior's walls can also be kept as lines within their cells (``prior_surfaces``, used when
+``map.prior_surfaces`` is on): a reading's stop in such a cell is then expected where its line
+crosses the wall, not at the middle of the line's piece of the cell (``scoring``), so a 5 cm
+grid no longer rounds a known wall's place to its cell.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from fastmap_cli.course import Course, rasterize
+from fastmap_cli.course import Course, rasterize, sample_segments
 from fastmap_cli.slam.params import MapParams
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 
@@ -40,10 +47,14 @@ def course_masks(course: Course, geo: GridGeometry, which: str) -> tuple[np.ndar
     return full, free
 
 
-def prior_arrays(course: Course, geo: GridGeometry, p: MapParams,
-                 which: str = "prior") -> tuple[np.ndarray, np.ndarray]:
-    """Prior evidence (d, h), float32 arrays (ny, nx), from a course's map given to the robot."""
+def prior_arrays(course: Course, geo: GridGeometry, p: MapParams, which: str = "prior",
+                 walls: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Prior evidence (d, h), float32 arrays (ny, nx), from a course's map given to the robot;
+    ``walls`` (ny, nx) bool: more cells to count as outline (``prior_surfaces``' second result)."""
     full, empty = course_masks(course, geo, which)
+    if walls is not None:
+        full = full | walls
+        empty = empty & ~walls
     res = geo.resolution
     d = np.zeros(geo.shape, np.float32)
     h = np.zeros(geo.shape, np.float32)
@@ -51,3 +62,68 @@ def prior_arrays(course: Course, geo: GridGeometry, p: MapParams,
     d[full] = p.prior_full * res / 2.0
     h[full] = p.prior_full
     return d, h
+
+
+SURFACE_REACH = 0.25   # cells: a wall this close to a cell's side is a wall of the cell beyond it too
+
+
+def prior_surfaces(course: Course, geo: GridGeometry, which: str = "prior", reach: float = SURFACE_REACH,
+                   max_turn_deg: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
+    """The wall line of the prior's wall cells: ``(lines, walls)``, ``lines`` float64
+    (ny * nx, 3) rows ``(na, nb, nc)`` with ``na * x + nb * y = nc`` (m, unit normal), NaN
+    where a cell holds no wall or walls that turn by more than ``max_turn_deg`` inside it (a
+    corner); ``walls`` (ny, nx) bool, the cells that hold a wall.
+
+    The wall cells are the outline cells (``rasterize``'s: samples every res / 8 along each
+    segment) and those within ``reach`` cells of a wall across a cell's side: a reading of a
+    wall that lies on (or next to) the side between two cells ends in either, and a reading
+    that ends in the far one must not write the near one as free space. A cell's wall is
+    the segment with the most of the cell's samples."""
+    lines = np.full((geo.n_cells, 3), np.nan)
+    walls = np.zeros(geo.shape, bool)
+    segs, _ = course.segments(which)
+    dx, dy = segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1]
+    length = np.hypot(dx, dy)
+    keep = length > 1e-9
+    segs, dx, dy, length = segs[keep], dx[keep], dy[keep], length[keep]
+    if len(segs) == 0:
+        return lines, walls
+    res = geo.resolution
+    r = rasterize(course, res, which)
+    ry, rx = r.occupied.shape
+    na, nb = -dy / length, dx / length
+    px, py = sample_segments(segs, res / 8.0)
+    per_seg = np.maximum(2, np.ceil(length / (res / 8.0)).astype(np.int64) + 1)   # as sample_segments
+    seg_of = np.repeat(np.arange(len(segs)), per_seg)
+    # the outline's samples on the raster (as rasterize), moved onto the grid; then the samples
+    # moved by +-reach across the wall, straight onto the grid
+    ix = np.clip(np.floor((px - r.origin[0]) / res).astype(np.int64), 0, rx - 1)
+    iy = np.clip(np.floor((py - r.origin[1]) / res).astype(np.int64), 0, ry - 1)
+    ix = [ix + int(round((r.origin[0] - geo.x0) / res))]
+    iy = [iy + int(round((r.origin[1] - geo.y0) / res))]
+    for side in (-1.0, 1.0) if reach > 0 else ():
+        ix.append(np.floor((px + side * reach * res * na[seg_of] - geo.x0) / res).astype(np.int64))
+        iy.append(np.floor((py + side * reach * res * nb[seg_of] - geo.y0) / res).astype(np.int64))
+    ix, iy = np.concatenate(ix), np.concatenate(iy)
+    seg_of = np.tile(seg_of, len(ix) // len(seg_of))
+    ok = (ix >= 0) & (iy >= 0) & (ix < geo.nx) & (iy < geo.ny)
+    cell = iy[ok] * geo.nx + ix[ok]
+    walls.ravel()[cell] = True
+    pair, count = np.unique(cell * len(segs) + seg_of[ok], return_counts=True)
+    pc, ps = pair // len(segs), pair % len(segs)
+    # the dominant segment of each cell: pairs sorted by cell, then by count (largest first)
+    order = np.lexsort((-count, pc))
+    pc, ps = pc[order], ps[order]
+    first = np.ones(len(pc), bool)
+    first[1:] = pc[1:] != pc[:-1]
+    dom = ps[first][np.cumsum(first) - 1]
+    turn = np.abs(na[ps] * na[dom] + nb[ps] * nb[dom]) < math.cos(math.radians(max_turn_deg))
+    corner = np.zeros(geo.n_cells, bool)
+    corner[pc[turn]] = True
+    cells, s = pc[first], ps[first]
+    good = ~corner[cells]
+    cells, s = cells[good], s[good]
+    lines[cells, 0] = na[s]
+    lines[cells, 1] = nb[s]
+    lines[cells, 2] = na[s] * segs[s, 0] + nb[s] * segs[s, 1]
+    return lines, walls

@@ -24,11 +24,11 @@ def naive_evaluate(od, oh, os_, grid_of, prior, fade_pow, now, grid, slot_poses,
     cells = np.empty(max_cells, np.int32)
     seg = np.empty(max_cells, np.float64)
     s_in = np.empty(max_cells, np.float64)
-    pd, ph = prior
+    pd, ph, ps = prior
     bests = new_bests()
     for j in range(grid_of.shape[0]):
         g = grid_of[j]
-        loglik_out[j] = score_particle(j, od[g], oh[g], os_[g], pd, ph, fade_pow, now, grid,
+        loglik_out[j] = score_particle(j, od[g], oh[g], os_[g], pd, ph, ps, fade_pow, now, grid,
                                        slot_poses, beams, model, cells, seg, s_in, lp, bests, best_out,
                                        inlier_out, share_out)
 
@@ -47,7 +47,8 @@ class NaiveMap:
     """Same interface as :class:`fastmap_cli.slam.sharedmap.dpmap.SharedMap`, one dense grid each."""
 
     def __init__(self, n_particles: int, geometry: GridGeometry, model: np.ndarray, *,
-                 prior_d: np.ndarray | None = None, prior_h: np.ndarray | None = None, fade: float = 1.0, **_):
+                 prior_d: np.ndarray | None = None, prior_h: np.ndarray | None = None,
+                 prior_s: np.ndarray | None = None, fade: float = 1.0, **_):
         self.n = int(n_particles)
         self.geo = geometry
         self.model = np.asarray(model, np.float64)
@@ -57,7 +58,8 @@ class NaiveMap:
         self.os = np.zeros((self.n, nc), np.int32)
         pd = np.zeros(nc, np.float32) if prior_d is None else np.ascontiguousarray(prior_d, np.float32).reshape(nc)
         ph = np.zeros(nc, np.float32) if prior_h is None else np.ascontiguousarray(prior_h, np.float32).reshape(nc)
-        self.prior = (pd, ph)
+        ps = np.full((1, 3), np.nan) if prior_s is None else np.ascontiguousarray(prior_s, np.float64).reshape(nc, 3)
+        self.prior = (pd, ph, ps)
         self.fade_pow = ob.fade_table(fade)
         self.now = 0
         self._share = np.zeros((1, 1, 1), np.float32)

@@ -67,7 +67,7 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
     cap = parent.shape[0]
     toff, tcls, tcnt = tables
     slots, fv = pool
-    pd, ph = prior
+    pd, ph, ps = prior
     events, room, _ = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
     work = np.empty(cap, np.float64)
@@ -76,20 +76,20 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
     bounds, stacks, depths = walk.split_walk(events, work, n_pieces)
     for c in prange(n_pieces):
         _score_piece(c, bounds, stacks, depths, events, room, start, items, toff, tcls, slots, root, views, pd, ph,
-                     fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out,
+                     ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out,
                      share_out)
 
 
 @njit(cache=True, nogil=True)
 def _score_piece(c, bounds, stacks, depths, events, room, start, items, toff, tcls, slots, root, views, pd, ph,
-                 fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out,
+                 ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out,
                  share_out):
     """Piece c of the scoring walk (one thread's share of ``evaluate``)."""
     vd, vh, vs, undo, marks, top, depth = _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room,
                                                       events.shape[0])
     dk.score_events(events, bounds[c], bounds[c + 1], start, items, toff, tcls, slots, vd, vh, vs, undo, marks, top,
-                    depth, pd, ph, fade_pow, now, grid, slot_poses, beams, model, max_cells, new_bests(), loglik_out,
-                    best_out, inlier_out, share_out)
+                    depth, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, new_bests(),
+                    loglik_out, best_out, inlier_out, share_out)
 
 
 @njit(cache=True, nogil=True)
