@@ -146,3 +146,35 @@ def test_a_sweep_refuses_more_threads_than_cores(logs, tmp_path):
                               "-o", str(tmp_path / "sweep")])
     assert code == 2 and "2 jobs x 4096 threads is more than the" in err and "Traceback" not in err + out
     assert not (tmp_path / "sweep").exists()
+
+
+WARM_CHECK = """
+import sys
+from numba.core.registry import CPUDispatcher
+from fastmap_cli.slam import run as R
+from fastmap_cli.slam.params import SlamParams
+
+def compiled():
+    return {(m.__name__, n) for m in list(sys.modules.values()) if m and m.__name__.startswith("fastmap_cli")
+            for n, f in vars(m).items() if isinstance(f, CPUDispatcher) and f.signatures}
+
+threads = int(sys.argv[3])
+seconds = R.warm_up(threads)
+assert 0.0 < seconds < 900.0, seconds   # what it returns: the seconds it took
+before = compiled()
+R.run_slam(sys.argv[1], SlamParams(particles=200, seed=1), sys.argv[2], threads=threads)
+print(sorted(compiled() - before))
+"""
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_the_warm_up_compiles_every_kernel_a_run_calls(logs, tmp_path, threads):
+    """A kernel first called inside the timed iterations would compile there (10 s, once
+    after each kernel change): in a fresh process, a run on T threads after ``warm_up(T)``
+    compiles (or loads) nothing new."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", WARM_CHECK, str(logs["corridor"]), str(tmp_path / "o"),
+                          str(threads)], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]", out

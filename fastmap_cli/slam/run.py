@@ -8,6 +8,7 @@ grid, prior, motion model) -> map and filter -> the loop -> outputs (``outputs``
 from __future__ import annotations
 
 import gc
+import itertools
 import time
 from pathlib import Path
 from typing import Callable
@@ -23,6 +24,7 @@ from fastmap_cli.slam.inputs import Iteration, load_job
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.models.motion import OmniMotion
 from fastmap_cli.slam.params import FilterParams, SlamParams
+from fastmap_cli.slam.sharedmap import grid, threaded
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry, SharedMap
 
 
@@ -176,21 +178,28 @@ def settle_memory() -> None:
 
 
 def warm_up(threads: int = 1) -> float:
-    """Compile (or load from cache) the numba kernels (with ``threads`` > 1 also the threaded
-    ones); returns the seconds it took."""
+    """Compile (or load from cache) the numba kernels (with ``threads`` > 1 the threaded ones
+    too: a run on threads still calls the one-thread kernels for small work); returns the
+    seconds it took."""
     t = time.perf_counter()
     geo = GridGeometry(0.0, 0.0, 0.1, 8, 8)
     beams = ob.beam_rows(2, kind=(0, 1), rng=0.3, sigma=0.02, half=(0.0, 0.2), lines=(1, 3),
                          free_w=1.0, stop_w=1.0, eps=0.1, uniform=1.0)
     it = Iteration(0.0, 0.3, np.array([0.05, 0.0, 0.1]), np.array([0.0, 1.0]), beams)
     p = SlamParams()
-    for fp in (p.filter, type(p.filter)(candidates=2, resample="distinct")):
-        m = SharedMap(2, geo, ob.model_vector(0.1, 1 / 3), pool_slots=256, threads=min(threads, 2))
+    for fp, n_threads in itertools.product((p.filter, type(p.filter)(candidates=2, resample="distinct")),
+                                           sorted({1, min(threads, 2)})):
+        m = SharedMap(2, geo, ob.model_vector(0.1, 1 / 3), pool_slots=256, threads=n_threads)
         m.min_parallel_cells, m.reserve = 0, 0.01   # the threaded kernels too, and their rounds
         f = ParticleFilter(m, (0.4, 0.4, 0.0), np.random.default_rng(0), OmniMotion(p.motion, 0.17), fp)
         for _ in range(3):
             f.step(it)
     m.cell_values(0)
+    # what the tiny runs above never reach: the compaction after a commit, and on threads the
+    # merge of a parent / only-child pair
+    grid.compact(m.tables, m.tree[5], m.pool, m.gstate, m.fheads)
+    if threads > 1:
+        threaded._absorb_pairs(m.tables, m.pool[0], np.zeros((0, 4), np.int32))
     one = np.zeros(1)
     consistency.shifted_scores(np.zeros((10, 10), bool), geo, np.zeros(2), np.zeros((1, 2)), one, one, one)
     return time.perf_counter() - t
