@@ -68,11 +68,14 @@ def _points_in_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return (crosses & (x < xc)).sum(axis=1) % 2 == 1
 
 
-def rasterize(course: Course, resolution: float, which: str = "truth") -> Raster:
-    """Draw the course's objects on a grid covering ``course.world`` (see :class:`Raster`)."""
+def rasterize(course: Course, resolution: float, which: str = "truth", origin=None) -> Raster:
+    """Draw the course's objects on a grid covering ``course.world`` (see :class:`Raster`);
+    ``origin`` (x, y) m: the grid's lower-left corner, at or below the world's (default: the world's)."""
     if not resolution > 0:
         raise UserError("--resolution", f"must be > 0 (got {resolution})")
     x0, y0, x1, y1 = course.world
+    if origin is not None:
+        x0, y0 = float(origin[0]), float(origin[1])
     nx = int(math.ceil((x1 - x0) / resolution - 1e-9))
     ny = int(math.ceil((y1 - y0) / resolution - 1e-9))
     occupied = np.zeros((ny, nx), dtype=bool)

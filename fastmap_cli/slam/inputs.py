@@ -35,7 +35,7 @@ from fastmap_cli.slam.models.motion import OmniMotion
 from fastmap_cli.slam.models.odometry import OdometryMotion, odometry_deltas
 from fastmap_cli.slam.params import FilterParams, SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
-from fastmap_cli.slam.sharedmap.prior import prior_arrays, prior_surfaces
+from fastmap_cli.slam.sharedmap.prior import mid_cell_offsets, prior_arrays, prior_surfaces
 
 NEEDED = "/motor/pots"
 RANGE_TOPICS = ("/ir/adc", "/us/ticks")
@@ -371,7 +371,14 @@ def make_geometry(course, start, path_xy: np.ndarray, params: SlamParams) -> Gri
     if course is not None:
         x0, y0, x1, y1 = course.world
         k = math.ceil(params.map.margin / res)
-        return GridGeometry.covering(x0 - k * res, y0 - k * res, x1 + k * res, y1 + k * res, res)
+        gx0, gy0 = x0 - k * res, y0 - k * res
+        if params.map.align_prior and params.prior not in ("", "none"):
+            # the grid's lines moved down to ox + j res: the prior's walls towards cell middles
+            # (without a prior the course is only the world's frame: its walls are not known)
+            ox, oy = mid_cell_offsets(course, res)
+            gx0 -= (gx0 - ox) % res
+            gy0 -= (gy0 - oy) % res
+        return GridGeometry.covering(gx0, gy0, x1 + k * res, y1 + k * res, res)
     half, margin = params.map.size / 2.0, params.map.margin
     xs = np.concatenate([[start[0] - half, start[0] + half], path_xy[:, 0] - margin, path_xy[:, 0] + margin])
     ys = np.concatenate([[start[1] - half, start[1] + half], path_xy[:, 1] - margin, path_xy[:, 1] + margin])

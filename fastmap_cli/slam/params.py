@@ -121,6 +121,7 @@ class MapParams:
     size: float = 15.0                # m, square grid centred on the start when no course is known
     occupied_threshold: float = 0.5
     prior_surfaces: bool = False      # a prior wall's stop expected where a line crosses it, not mid-cell
+    align_prior: bool = False         # the grid's lines placed so that the prior's walls lie mid-cell
 
 
 @dataclass

@@ -38,10 +38,54 @@ def place_raster(mask: np.ndarray, raster_origin, geo: GridGeometry) -> np.ndarr
     return out
 
 
+def lattice_origin(course: Course, geo: GridGeometry) -> tuple[float, float] | None:
+    """The corner of ``geo``'s cell lattice at or below the course's world corner, or None when
+    the world's corner is on the lattice (the grid is not shifted: ``map.align_prior`` off)."""
+    res = geo.resolution
+    out, shifted = [], False
+    for w, g0 in zip(course.world[:2], (geo.x0, geo.y0)):
+        k = (w - g0) / res
+        on = abs(k - round(k)) < 1e-6
+        shifted |= not on
+        out.append(w if on else g0 + math.floor(k) * res)
+    return (out[0], out[1]) if shifted else None
+
+
+def mid_cell_offsets(course: Course, resolution: float, which: str = "prior", steps: int = 64) -> tuple[float, float]:
+    """(ox, oy) m in [0, resolution): where to put the grid's lines (at ox + k res, oy + k res)
+    so that the course's axis-parallel walls lie as near their cells' middles as they can.
+
+    A stop is expected at the middle of a line's piece of a cell, so a wall on a cell's side
+    is expected half a cell off; courses drawn on a lattice (walls at multiples of 5 cm) put
+    every wall there when the grid's lines are on the same lattice. Each axis is chosen
+    apart, from the walls across it, weighted by length (m)."""
+    segs, _ = course.segments(which)
+    out = []
+    for axis in (0, 1):
+        other = 1 - axis
+        along = np.abs(segs[:, 2 + other] - segs[:, other])
+        across = np.abs(segs[:, 2 + axis] - segs[:, axis])
+        keep = (along > 1e-9) & (across < 1e-9 * np.maximum(along, 1.0))
+        if not keep.any():
+            out.append(0.0)
+            continue
+        c, w = segs[keep, axis], along[keep]
+        cand = np.arange(steps) * resolution / steps
+        frac = np.mod((c[None, :] - cand[:, None]) / resolution, 1.0)
+        cost = (w[None, :] * np.abs(frac - 0.5)).sum(axis=1)
+        out.append(float(cand[int(np.argmin(cost))]))
+    return out[0], out[1]
+
+
+def course_raster(course: Course, geo: GridGeometry, which: str):
+    """The course drawn on ``geo``'s lattice (``course.rasterize``)."""
+    return rasterize(course, geo.resolution, which, lattice_origin(course, geo))
+
+
 def course_masks(course: Course, geo: GridGeometry, which: str) -> tuple[np.ndarray, np.ndarray]:
     """(full, free) masks (ny, nx) on the SLAM grid: outline cells, and world cells that are
     neither outline nor inside a closed object."""
-    r = rasterize(course, geo.resolution, which)
+    r = course_raster(course, geo, which)
     full = place_raster(r.occupied, r.origin, geo)
     free = place_raster(~(r.occupied | r.inside), r.origin, geo)
     return full, free
@@ -89,7 +133,7 @@ def prior_surfaces(course: Course, geo: GridGeometry, which: str = "prior", reac
     if len(segs) == 0:
         return lines, walls
     res = geo.resolution
-    r = rasterize(course, res, which)
+    r = course_raster(course, geo, which)
     ry, rx = r.occupied.shape
     na, nb = -dy / length, dx / length
     px, py = sample_segments(segs, res / 8.0)

@@ -1,0 +1,96 @@
+"""The readings' log-likelihood around the true path, per map setting (``slam.likelihood_profile``).
+
+    python benchmarks/likelihood_profile.py [--courses corridor,assault] [--seeds 1,2,3]
+        [--variant NAME=GROUP.NAME=VALUE[,...]] [--png profile.png] [--workdir DIR]
+
+Simulates each course and seed (5 % motion noise; logs are reused from --workdir), scores every
+iteration's readings at the true poses moved forward, left or turned against the prior map, and
+prints per variant and axis where the summed log-likelihood peaks and how far below the peak the
+truth is. Default variants: the defaults, ``map.align_prior`` and ``map.prior_surfaces``. With
+--png, one panel per axis (the profiles of the first course and seed, peak at 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fastmap_cli.slam import inputs, run
+from fastmap_cli.slam.likelihood_profile import peak, truth_profiles
+from fastmap_cli.slam.params import SlamParams
+
+OFFSETS = {"forward": np.linspace(-0.05, 0.05, 41), "left": np.linspace(-0.05, 0.05, 41),
+           "turn": np.linspace(-0.12, 0.12, 49)}
+VARIANTS = {"defaults": [], "align_prior": ["map.align_prior=true"], "prior_surfaces": ["map.prior_surfaces=true"]}
+
+
+def profiles(log: Path, sets: list[str]) -> dict[str, np.ndarray]:
+    params = SlamParams(particles=len(OFFSETS["turn"]), prior="auto", seed=1).with_overrides(sets)
+    job = inputs.load_job(log, params)
+    return truth_profiles(job, run.new_map(job, params.particles, params), OFFSETS)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--courses", default="corridor,assault")
+    ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--variant", action="append", default=[], help="NAME=GROUP.NAME=VALUE[,...]")
+    ap.add_argument("--png", type=Path)
+    ap.add_argument("--workdir", type=Path, default=Path("bench-profile"))
+    a = ap.parse_args()
+    variants = dict(VARIANTS)
+    for v in a.variant:
+        name, _, sets = v.partition("=")
+        variants[name] = [s for s in sets.split(",") if s]
+    a.workdir.mkdir(parents=True, exist_ok=True)
+    pictured: dict[str, dict[str, np.ndarray]] = {}
+    case = None
+    print(f"{'course':12s} {'seed':>4s} {'variant':16s} " + "  ".join(f"{ax + ' peak':>12s} {'truth -':>7s}"
+                                                                      for ax in OFFSETS))
+    for course in a.courses.split(","):
+        for seed in (int(s) for s in a.seeds.split(",")):
+            log = a.workdir / f"{course}-s{seed}.mcap"
+            if not log.exists():
+                subprocess.run([sys.executable, "-m", "fastmap_cli", "sim", course, "-o", str(log), "--seed", str(seed),
+                                "-q"], check=True)
+            for name, sets in variants.items():
+                prof = profiles(log, sets)
+                case = case or (course, seed)
+                if case == (course, seed):
+                    pictured[name] = prof
+                cells = []
+                for ax, off in OFFSETS.items():
+                    at, below = peak(off, prof[ax])
+                    unit = 1000.0 if ax == "turn" else 100.0
+                    cells.append(f"{at * unit:+9.1f} {'mrad' if ax == 'turn' else 'cm':>4s} {below:7.1f}")
+                print(f"{course:12s} {seed:4d} {name:16s} " + "  ".join(cells))
+    if a.png and case:
+        draw(a.png, case, pictured)
+
+
+def draw(path: Path, case, profs: dict[str, dict[str, np.ndarray]]) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for ax, (axis, off) in zip(axes, OFFSETS.items()):
+        scale, unit = (1000.0, "mrad") if axis == "turn" else (100.0, "cm")
+        for name, prof in profs.items():
+            ax.plot(off * scale, prof[axis] - prof[axis].max(), label=name)
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_xlabel(f"{axis} offset from the true pose ({unit})")
+        ax.set_title(axis)
+    axes[0].set_ylabel("summed log-likelihood − max")
+    axes[0].legend()
+    fig.suptitle(f"{case[0]} seed {case[1]}: the readings scored at the true path, moved (prior map only)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
