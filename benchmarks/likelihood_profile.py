@@ -1,13 +1,15 @@
 """The readings' log-likelihood around the true path, per map setting (``slam.likelihood_profile``).
 
-    python benchmarks/likelihood_profile.py [--courses corridor,assault] [--seeds 1,2,3]
+    python benchmarks/likelihood_profile.py [--courses corridor,assault] [--seeds 1,2,3] [--prior none]
         [--variant NAME=GROUP.NAME=VALUE[,...]] [--png profile.png] [--workdir DIR]
 
 Simulates each course and seed (5 % motion noise; logs are reused from --workdir), scores every
 iteration's readings at the true poses moved forward, left or turned against the prior map, and
 prints per variant and axis where the summed log-likelihood peaks and how far below the peak the
-truth is. Default variants: the defaults, ``map.align_prior`` and ``map.prior_surfaces``. With
---png, one panel per axis (the profiles of the first course and seed, peak at 0).
+truth is. Default variants: the defaults, ``map.align_prior`` and ``map.prior_surfaces`` (with
+--prior none only the defaults: each iteration is then scored against the map written at the
+true path so far). With --png, one panel per axis (the profiles of the first course and seed,
+peak at 0).
 """
 
 from __future__ import annotations
@@ -25,13 +27,20 @@ from fastmap_cli.slam.params import SlamParams
 
 OFFSETS = {"forward": np.linspace(-0.05, 0.05, 41), "left": np.linspace(-0.05, 0.05, 41),
            "turn": np.linspace(-0.12, 0.12, 49)}
+# without a prior the pull reaches back a whole iteration's travel (0.2 m/s x 0.3 s)
+NO_PRIOR_OFFSETS = {**OFFSETS, "forward": np.linspace(-0.15, 0.15, 61)}
 VARIANTS = {"defaults": [], "align_prior": ["map.align_prior=true"], "prior_surfaces": ["map.prior_surfaces=true"]}
 
 
-def profiles(log: Path, sets: list[str]) -> dict[str, np.ndarray]:
-    params = SlamParams(particles=len(OFFSETS["turn"]), prior="auto", seed=1).with_overrides(sets)
+def offsets_for(prior: str) -> dict[str, np.ndarray]:
+    return OFFSETS if prior == "auto" else NO_PRIOR_OFFSETS
+
+
+def profiles(log: Path, sets: list[str], prior: str) -> dict[str, np.ndarray]:
+    offsets = offsets_for(prior)
+    params = SlamParams(particles=max(len(v) for v in offsets.values()), prior=prior, seed=1).with_overrides(sets)
     job = inputs.load_job(log, params)
-    return truth_profiles(job, run.new_map(job, params.particles, params), OFFSETS)
+    return truth_profiles(job, run.new_map(job, params.particles, params), offsets, write=prior == "none")
 
 
 def main() -> None:
@@ -39,10 +48,12 @@ def main() -> None:
     ap.add_argument("--courses", default="corridor,assault")
     ap.add_argument("--seeds", default="1,2,3")
     ap.add_argument("--variant", action="append", default=[], help="NAME=GROUP.NAME=VALUE[,...]")
+    ap.add_argument("--prior", choices=("auto", "none"), default="auto",
+                    help="none: no prior; each iteration is scored against the map written at the true path so far")
     ap.add_argument("--png", type=Path)
     ap.add_argument("--workdir", type=Path, default=Path("bench-profile"))
     a = ap.parse_args()
-    variants = dict(VARIANTS)
+    variants = dict(VARIANTS) if a.prior == "auto" else {"defaults": []}
     for v in a.variant:
         name, _, sets = v.partition("=")
         variants[name] = [s for s in sets.split(",") if s]
@@ -58,26 +69,27 @@ def main() -> None:
                 subprocess.run([sys.executable, "-m", "fastmap_cli", "sim", course, "-o", str(log), "--seed", str(seed),
                                 "-q"], check=True)
             for name, sets in variants.items():
-                prof = profiles(log, sets)
+                prof = profiles(log, sets, a.prior)
                 case = case or (course, seed)
                 if case == (course, seed):
                     pictured[name] = prof
                 cells = []
-                for ax, off in OFFSETS.items():
+                for ax, off in offsets_for(a.prior).items():
                     at, below = peak(off, prof[ax])
                     unit = 1000.0 if ax == "turn" else 100.0
                     cells.append(f"{at * unit:+9.1f} {'mrad' if ax == 'turn' else 'cm':>4s} {below:7.1f}")
                 print(f"{course:12s} {seed:4d} {name:16s} " + "  ".join(cells))
     if a.png and case:
-        draw(a.png, case, pictured)
+        draw(a.png, case, pictured, offsets_for(a.prior), a.prior)
 
 
-def draw(path: Path, case, profs: dict[str, dict[str, np.ndarray]]) -> None:
+def draw(path: Path, case, profs: dict[str, dict[str, np.ndarray]], offsets: dict[str, np.ndarray],
+         prior: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    for ax, (axis, off) in zip(axes, OFFSETS.items()):
+    for ax, (axis, off) in zip(axes, offsets.items()):
         scale, unit = (1000.0, "mrad") if axis == "turn" else (100.0, "cm")
         for name, prof in profs.items():
             ax.plot(off * scale, prof[axis] - prof[axis].max(), label=name)
@@ -86,7 +98,8 @@ def draw(path: Path, case, profs: dict[str, dict[str, np.ndarray]]) -> None:
         ax.set_title(axis)
     axes[0].set_ylabel("summed log-likelihood − max")
     axes[0].legend()
-    fig.suptitle(f"{case[0]} seed {case[1]}: the readings scored at the true path, moved (prior map only)")
+    against = "prior map only" if prior == "auto" else "no prior: the map of the true path so far"
+    fig.suptitle(f"{case[0]} seed {case[1]}: the readings scored at the true path, moved ({against})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"wrote {path}")

@@ -89,3 +89,16 @@ def test_aligned_walls_bring_the_true_path_to_the_likelihoods_peak(ideal_corrido
     aligned = _deficits(ideal_corridor, ["map.align_prior=true"])
     assert base["left"] > 10 and base["turn"] > 10, base
     assert aligned["left"] < 0.5 * base["left"] and aligned["turn"] < 0.5 * base["turn"], (base, aligned)
+
+
+def test_the_profile_without_a_prior_scores_against_the_true_path_mapped_so_far(ideal_corridor):
+    """Without a prior and without writing, every offset sees the same unknown map: a flat
+    profile (up to how the lines' pieces fall in the cells); writing each iteration's readings
+    at the true path makes it depend on the offset."""
+    offsets = {"forward": np.linspace(-0.05, 0.05, 11)}
+    params = SlamParams(particles=11, prior="none")
+    job = I.load_job(ideal_corridor, params)
+    flat = truth_profiles(job, R.new_map(job, 11, params), offsets)["forward"]
+    mapped = truth_profiles(job, R.new_map(job, 11, params), offsets, write=True)["forward"]
+    assert np.ptp(flat) < 1.0, flat
+    assert np.ptp(mapped) > 10 * np.ptp(flat), (flat, mapped)

@@ -36,10 +36,14 @@ def shifted(poses: np.ndarray, axis: str, offsets: np.ndarray) -> np.ndarray:
     return out
 
 
-def truth_profiles(job, dpmap, offsets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def truth_profiles(job, dpmap, offsets: dict[str, np.ndarray], write: bool = False) -> dict[str, np.ndarray]:
     """Summed log-likelihood (K,) of the job's readings per offset, per axis of ``offsets``
     (``{axis: (K,) offsets}``), at the true slot poses scored against ``dpmap`` (a fresh map:
-    the prior only). ``job``: an omni job of a log with ``/truth/pose``."""
+    the prior only). ``job``: an omni job of a log with ``/truth/pose``.
+
+    ``write``: after scoring an iteration, write its readings at the true poses (every particle
+    inherits them), so that each iteration is scored against the map of the true path so far:
+    the filter's situation without a prior, had it kept the true path."""
     data = job.data
     if getattr(data, "truth", None) is None or len(data.truth) < 2:
         raise UserError(getattr(data, "path", "log"), "has no /truth/pose: the profile needs a simulator log")
@@ -52,6 +56,8 @@ def truth_profiles(job, dpmap, offsets: dict[str, np.ndarray]) -> dict[str, np.n
         for axis, v in offsets.items():
             loglik, _, _ = dpmap.evaluate(shifted(true_slots, axis, v), it.beams, np.zeros(len(v), np.int64))
             total[axis] += loglik
+        if write:
+            dpmap.write_path(true_slots[None], [it.beams])
     return total
 
 
