@@ -1,20 +1,21 @@
 """The readings' log-likelihood around the true path, per map setting (``slam.likelihood_profile``).
 
     python benchmarks/likelihood_profile.py [--courses corridor,assault] [--seeds 1,2,3] [--prior none]
-        [--variant NAME=GROUP.NAME=VALUE[,...]] [--png profile.png] [--workdir DIR]
+        [--per-sensor] [--variant NAME=GROUP.NAME=VALUE[,...]] [--png profile.png] [--workdir DIR]
 
 Simulates each course and seed (5 % motion noise; logs are reused from --workdir), scores every
 iteration's readings at the true poses moved forward, left or turned against the prior map, and
 prints per variant and axis where the summed log-likelihood peaks and how far below the peak the
-truth is. Default variants: the defaults, ``map.align_prior`` and ``map.prior_surfaces`` (with
---prior none only the defaults: each iteration is then scored against the map written at the
-true path so far). With --png, one panel per axis (the profiles of the first course and seed,
-peak at 0).
+truth is (``--per-sensor``: also each sensor's readings alone). Default variants: the
+defaults, ``map.align_prior`` and ``map.prior_surfaces`` (with --prior none only the defaults:
+each iteration is then scored against the map written at the true path so far). With --png,
+one panel per axis (the profiles of the first course and seed, peak at 0).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -22,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from fastmap_cli.slam import inputs, run
-from fastmap_cli.slam.likelihood_profile import peak, truth_profiles
+from fastmap_cli.slam.likelihood_profile import one_sensor, peak, sensors, truth_profiles
+from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
 
 OFFSETS = {"forward": np.linspace(-0.05, 0.05, 41), "left": np.linspace(-0.05, 0.05, 41),
@@ -36,11 +38,18 @@ def offsets_for(prior: str) -> dict[str, np.ndarray]:
     return OFFSETS if prior == "auto" else NO_PRIOR_OFFSETS
 
 
-def profiles(log: Path, sets: list[str], prior: str) -> dict[str, np.ndarray]:
+def profiles(log: Path, sets: list[str], prior: str, per_sensor: bool = False) -> dict[str, dict[str, np.ndarray]]:
+    """{label: profiles}: "all" readings, and with ``per_sensor`` each sensor's alone."""
     offsets = offsets_for(prior)
     params = SlamParams(particles=max(len(v) for v in offsets.values()), prior=prior, seed=1).with_overrides(sets)
     job = inputs.load_job(log, params)
-    return truth_profiles(job, run.new_map(job, params.particles, params), offsets, write=prior == "none")
+    jobs = {"all": job}
+    if per_sensor:
+        for kind, yaw in sensors(job):
+            label = f"{'sonar' if kind == ob.KIND_FAN else 'IR'} {math.degrees(yaw) % 360:.0f}deg"
+            jobs[label] = one_sensor(job, kind, yaw)
+    return {label: truth_profiles(j, run.new_map(j, params.particles, params), offsets, write=prior == "none")
+            for label, j in jobs.items()}
 
 
 def main() -> None:
@@ -50,6 +59,7 @@ def main() -> None:
     ap.add_argument("--variant", action="append", default=[], help="NAME=GROUP.NAME=VALUE[,...]")
     ap.add_argument("--prior", choices=("auto", "none"), default="auto",
                     help="none: no prior; each iteration is scored against the map written at the true path so far")
+    ap.add_argument("--per-sensor", action="store_true", help="also a row per sensor (its readings alone)")
     ap.add_argument("--png", type=Path)
     ap.add_argument("--workdir", type=Path, default=Path("bench-profile"))
     a = ap.parse_args()
@@ -69,16 +79,18 @@ def main() -> None:
                 subprocess.run([sys.executable, "-m", "fastmap_cli", "sim", course, "-o", str(log), "--seed", str(seed),
                                 "-q"], check=True)
             for name, sets in variants.items():
-                prof = profiles(log, sets, a.prior)
+                by_label = profiles(log, sets, a.prior, a.per_sensor)
                 case = case or (course, seed)
                 if case == (course, seed):
-                    pictured[name] = prof
-                cells = []
-                for ax, off in offsets_for(a.prior).items():
-                    at, below = peak(off, prof[ax])
-                    unit = 1000.0 if ax == "turn" else 100.0
-                    cells.append(f"{at * unit:+9.1f} {'mrad' if ax == 'turn' else 'cm':>4s} {below:7.1f}")
-                print(f"{course:12s} {seed:4d} {name:16s} " + "  ".join(cells))
+                    pictured[name] = by_label["all"]
+                for label, prof in by_label.items():
+                    cells = []
+                    for ax, off in offsets_for(a.prior).items():
+                        at, below = peak(off, prof[ax])
+                        unit = 1000.0 if ax == "turn" else 100.0
+                        cells.append(f"{at * unit:+9.1f} {'mrad' if ax == 'turn' else 'cm':>4s} {below:7.1f}")
+                    row = name if label == "all" else f"  {label}"
+                    print(f"{course:12s} {seed:4d} {row:16s} " + "  ".join(cells))
     if a.png and case:
         draw(a.png, case, pictured, offsets_for(a.prior), a.prior)
 

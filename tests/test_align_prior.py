@@ -10,7 +10,7 @@ from fastmap_cli.course import load_course, parse_course
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.slam import inputs as I
 from fastmap_cli.slam import run as R
-from fastmap_cli.slam.likelihood_profile import peak, shifted, truth_profiles
+from fastmap_cli.slam.likelihood_profile import one_sensor, peak, sensors, shifted, truth_profiles
 from fastmap_cli.slam.metrics import outline_mask
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.sharedmap.prior import course_masks, lattice_origin, mid_cell_offsets
@@ -102,3 +102,12 @@ def test_the_profile_without_a_prior_scores_against_the_true_path_mapped_so_far(
     mapped = truth_profiles(job, R.new_map(job, 11, params), offsets, write=True)["forward"]
     assert np.ptp(flat) < 1.0, flat
     assert np.ptp(mapped) > 10 * np.ptp(flat), (flat, mapped)
+
+
+def test_one_sensors_readings_alone(ideal_corridor):
+    job = I.load_job(ideal_corridor, SlamParams(prior="auto"))
+    groups = sensors(job)
+    assert {k for k, _ in groups} == {0, 1}                     # IR lines and sonar fans
+    per = [sum(len(it.beams) for it in one_sensor(job, k, y).iterations) for k, y in groups]
+    assert all(n > 0 for n in per) and sum(per) == sum(len(it.beams) for it in job.iterations)
+    assert sum(len(it.beams) for it in job.iterations) > 0     # the job itself is untouched

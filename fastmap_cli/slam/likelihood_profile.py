@@ -9,10 +9,13 @@ peak elsewhere is where the readings pull every particle, whatever the motion mo
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.slam.metrics import interpolate_poses
+from fastmap_cli.slam.models import observation as ob
 
 AXES = ("forward", "left", "turn")
 
@@ -66,3 +69,20 @@ def peak(offsets: np.ndarray, profile: np.ndarray) -> tuple[float, float]:
     k = int(np.argmax(profile))
     at0 = float(np.interp(0.0, offsets, profile))
     return float(offsets[k]), float(profile[k] - at0)
+
+
+def sensors(job) -> list[tuple[int, float]]:
+    """The job's sensors as (beam kind: 0 line, 1 fan; mount yaw rad), in order."""
+    rows = [it.beams[:, [ob.B_KIND, ob.B_YAW]] for it in job.iterations if len(it.beams)]
+    if not rows:
+        return []
+    keys = np.unique(np.round(np.concatenate(rows), 6), axis=0)
+    return [(int(k), float(y)) for k, y in keys]
+
+
+def one_sensor(job, kind: int, yaw: float):
+    """A copy of ``job`` whose iterations keep only the readings of one sensor (``sensors``)."""
+    def keep(b):
+        return b[(b[:, ob.B_KIND] == kind) & (np.round(b[:, ob.B_YAW], 6) == round(yaw, 6))]
+    its = [dataclasses.replace(it, beams=keep(it.beams)) for it in job.iterations]
+    return dataclasses.replace(job, iterations=its)
