@@ -15,7 +15,8 @@ UNITS: dict[str, str] = {
     # simulator
     "ir.fit_a": "mm x ADC steps", "ir.fit_b": "ADC steps", "ir.beam_rays": "rays", "ir.median_of": "samples",
     "ir.falloff_strength": "fraction per 40 cm", "ir.foldback_floor": "fraction of peak",
-    "sonar.speed_of_sound": "m/s", "sonar.tick_s": "s", "motion.substep": "s",
+    "sonar.speed_of_sound": "m/s", "sonar.tick_s": "s", "sonar.tick_phase": "ticks (0.5: unbiased)",
+    "motion.substep": "s",
     "motion.drift_omega_per_m": "rad per m driven", "motion.drift_lateral_per_m": "m per m driven",
     # slam
     "ir.a": "mm x ADC steps (0: robot calibration)", "ir.b": "ADC steps (0: robot calibration)",

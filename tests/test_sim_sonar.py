@@ -53,6 +53,22 @@ def test_noise_free_ticks_equal_geometric_distance(d):
     assert np.all(np.abs(ticks - exact_ticks(d)) <= 1.0), (ticks, exact_ticks(d))
 
 
+def test_the_tick_count_is_unbiased_as_the_firmware_polls_it():
+    # Noise free over walls at 24 distances spread over one tick: the firmware counts the polls
+    # that see the echo line high, on average the echo's length in ticks; the old floor model
+    # (tick_phase=0) reads half a tick short.
+    ds = 1.0 + np.arange(24) * (C * TICK / 2) / 24
+    err = {}
+    for phase in (0.5, 0.0):
+        e = []
+        for d in ds:
+            r = sonar_robot([wall("w", SX + float(d), 0.5, SX + float(d), 7.5)], params(tick_phase=phase))
+            e.append(sonar_readings(r, 1)[0][0] - exact_ticks(d))
+        err[phase] = np.array(e)
+    assert abs(err[0.5].mean()) < 0.1 and np.all(np.abs(err[0.5]) <= 0.5 + 1e-6), err[0.5]
+    assert abs(err[0.0].mean() + 0.5) < 0.1, err[0.0]
+
+
 def test_nearest_surface_in_the_cone_gives_the_echo():
     # A wall straight ahead at 2 m and a pole 15 deg off axis at 1.2 m: the pole answers.
     a = math.radians(15)

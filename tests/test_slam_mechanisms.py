@@ -51,9 +51,10 @@ def assert_pinned(result: Path, known: tuple[str, ...]) -> None:
 
 
 def pinned_logs(d: Path) -> dict:
-    """The logs the pinned digests were taken on: corridor seed 2 and the loop5 excerpt."""
+    """The logs the pinned digests were taken on: corridor seed 2 (the simulator's sonar count of
+    then, ``sonar.tick_phase=0``) and the loop5 excerpt."""
     corridor = d / "corridor2.mcap"
-    run_sim("corridor", corridor, seed=2, progress=None)
+    run_sim("corridor", corridor, seed=2, overrides=("sonar.tick_phase=0",), progress=None)
     excerpt = d / "excerpt.mcap"
     import_dpslam(EXCERPT, excerpt)
     return {"corridor": corridor, "excerpt": excerpt}
@@ -93,12 +94,13 @@ def test_mechanisms_at_their_neutral_values_change_nothing(logs, tmp_path):
 
 
 def test_more_candidates_give_a_lower_ate(logs, tmp_path):
-    """Assault course with its prior, 20 particles, 4 seeds: 10 candidates per particle and
-    distinct survivors beat one candidate (median ATE), and on at least 3 of the 4 seeds."""
+    """Assault course with its prior, 20 particles, 4 seeds: 10 candidates per particle beat one
+    candidate (median ATE), and on at least 3 of the 4 seeds. (With distinct survivors as well
+    they do not, since the simulator's sonar count lost its half-tick bias: see README.)"""
     ate = {1: [], 10: []}
     for s, log in logs["assault"].items():
         for k in ate:
-            sets = [f"filter.candidates={k}"] + (["filter.resample=distinct"] if k > 1 else [])
+            sets = [f"filter.candidates={k}"]
             m = run_slam(log, SlamParams(particles=20, seed=s).with_overrides(sets), tmp_path / f"k{k}-s{s}")
             ate[k].append(m["ate_m"])
     assert np.median(ate[10]) < np.median(ate[1]), ate

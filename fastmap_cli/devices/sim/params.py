@@ -66,7 +66,10 @@ class SimSonarParams:
 
     The cone's reach at off-axis angle a is ``max_range * cos(pi/2 * a / half_angle)^cone_exponent``
     (3.7 m on axis, 3.21 m at 10 deg, 1.29 m at 25 deg, 0 at 40 deg); the nearest visible surface
-    point in the cone gives the echo, ``floor(2 d / speed_of_sound / tick_s)`` ticks. A point whose
+    point in the cone gives the echo, ``floor(2 d / speed_of_sound / tick_s + tick_phase)`` ticks:
+    the firmware polls the echo line every tick and counts the polls that see it high, and the
+    SRF04 raises it ``tick_phase`` of a tick before a poll (0.5: the host HAL's 250 us rise; the
+    count is then unbiased; 0 = the model before 2026-12-22, half a tick short). A point whose
     incidence exceeds its material's ``sonar_specular_max_incidence`` reflects the burst away:
     lost, or (probability ``multipath_prob``) returned via the next surface (range = path / 2).
     No echo within ``timeout`` -> 0 ticks; the board then waits ``timeout + reset`` before the next
@@ -85,6 +88,7 @@ class SimSonarParams:
     angle_step_deg: float = 2.0
     speed_of_sound: float = 343.0
     tick_s: float = 1e-4
+    tick_phase: float = 0.5
     timeout: float = 0.036
     reset: float = 0.010
     slot: float = 0.022
@@ -191,6 +195,7 @@ class SimParams:
                   "ir.refresh_period": (self.ir.refresh_period, 1e-3, 1.0),
                   "sonar.angle_step_deg": (self.sonar.angle_step_deg, 0.1, 20.0),
                   "sonar.timeout": (self.sonar.timeout, 1e-3, 1.0), "sonar.tick_s": (self.sonar.tick_s, 1e-6, 1e-2),
+                  "sonar.tick_phase": (self.sonar.tick_phase, 0.0, 1.0),
                   "sonar.slot": (self.sonar.slot, 0.0, 1.0), "sonar.reset": (self.sonar.reset, 0.0, 1.0),
                   "sonar.max_range": (self.sonar.max_range, 0.0, 20.0),
                   "sonar.speed_of_sound": (self.sonar.speed_of_sound, 100.0, 2000.0),
@@ -218,7 +223,8 @@ US_MAX_RANGE, US_HALF_ANGLE, US_CONE_EXP, US_CONE, US_MIN_RANGE, US_ANGLE_STEP =
 US_SOUND, US_TICK, US_TIMEOUT, US_RESET, US_SLOT = 6, 7, 8, 9, 10
 US_RANGE_NOISE, US_RANGE_SIGMA, US_SPECULAR, US_MULTIPATH, US_MULTIPATH_PROB = 11, 12, 13, 14, 15
 US_CROSSTALK, US_CROSSTALK_WINDOW, US_CROSSTALK_PROB, US_OUTLIERS, US_OUTLIER_RATE = 16, 17, 18, 19, 20
-US_NPARAMS = 21
+US_TICK_PHASE = 21
+US_NPARAMS = 22
 
 (MO_NOISE, MO_TRANS, MO_ROT, MO_DRIFT, MO_DRIFT_OMEGA, MO_DRIFT_LAT, MO_COLLISIONS, MO_SUBSTEP, MO_BASE_RADIUS,
  MO_RADIUS) = range(10)
@@ -250,6 +256,7 @@ def pack_sonar(p: SimSonarParams) -> np.ndarray:
         p.range_noise, p.range_sigma, p.specular, p.multipath, p.multipath_prob)
     a[[US_CROSSTALK, US_CROSSTALK_WINDOW, US_CROSSTALK_PROB, US_OUTLIERS, US_OUTLIER_RATE]] = (
         p.crosstalk, p.crosstalk_window, p.crosstalk_prob, p.outliers, p.outlier_rate)
+    a[US_TICK_PHASE] = p.tick_phase
     return a
 
 

@@ -245,5 +245,9 @@ def fire(sx, sy, phi, segs, groups, mats, mtab, p, rng, since_neighbour):
             t_echo = 2.0 * r / c
     if t_echo > p[P.US_TIMEOUT]:
         t_echo = 0.0
-    ticks = int(math.floor(t_echo / p[P.US_TICK] + 1e-9))
+    if t_echo == 0.0:
+        return 0, t_echo
+    ticks = int(math.floor(t_echo / p[P.US_TICK] + p[P.US_TICK_PHASE] + 1e-9))
+    if ticks * p[P.US_TICK] >= p[P.US_TIMEOUT] - 1e-9:
+        return 0, 0.0       # high for the whole time-out: the firmware reports no echo
     return ticks, t_echo
