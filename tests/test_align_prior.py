@@ -42,7 +42,7 @@ def test_the_offsets_put_axis_parallel_walls_mid_cell():
 def test_the_aligned_grid_draws_the_prior_on_its_own_cells():
     course = load_course("corridor")
     on = SlamParams(prior="auto").with_overrides(["map.align_prior=true"])
-    geo = I.make_geometry(course, course.start, None, on)
+    geo = I.make_geometry(course, course.start, None, on, prior_course=course)
     res = geo.resolution
     segs, _ = course.segments("prior")
     vertical = np.isclose(segs[:, 0], segs[:, 2])
@@ -51,9 +51,18 @@ def test_the_aligned_grid_draws_the_prior_on_its_own_cells():
     assert geo.x0 <= course.world[0] - on.map.margin and geo.y0 <= course.world[1] - on.map.margin
     full, _ = course_masks(course, geo, "prior")
     assert np.array_equal(full, outline_mask(segs, geo))                 # drawn on the grid's lattice
-    off = I.make_geometry(course, course.start, None, SlamParams(prior="auto"))
+    off = I.make_geometry(course, course.start, None, SlamParams(prior="auto"), prior_course=course)
     assert (off.x0, off.y0) == (course.world[0] - 1.0, course.world[1] - 1.0)
     assert lattice_origin(course, off) is None                           # off: the old raster, unmoved
+
+
+def test_without_a_prior_course_nothing_moves():
+    """A log's map_frame (no course, no walls) or no prior: the grid stays where it was."""
+    on = SlamParams(prior="auto").with_overrides(["map.align_prior=true"])
+    frame = I.MapFrame(world=(0.0, 0.0, 5.0, 5.0), start=(2.5, 2.5, 0.0))
+    assert I.make_geometry(frame, frame.start, None, on) == I.make_geometry(frame, frame.start, None, SlamParams())
+    course = load_course("corridor")
+    assert I.make_geometry(course, course.start, None, on) == I.make_geometry(course, course.start, None, SlamParams())
 
 
 def test_shifted_moves_in_the_poses_own_frame():

@@ -16,6 +16,7 @@ Every iteration carries its own motion (``Iteration.motion``), so one filter ste
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -134,7 +135,8 @@ def omni_job(data: LogData, params: SlamParams, iterations, prior_course, frame,
              times=None) -> Job:
     """The Job of a robot / simulator log from its iterations (a list, or the online mode's growing
     sequence with its ``times`` and ``reference``); ``path_xy`` (P, 2) sizes a grid without a frame."""
-    geo = budget.checked_geometry(make_geometry, frame, start, path_xy, params, data.path)
+    geo = budget.checked_geometry(functools.partial(make_geometry, prior_course=prior_course), frame, start,
+                                  path_xy, params, data.path)
     surface = walls = None
     if prior_course is not None and params.map.prior_surfaces:
         surface, walls = prior_surfaces(prior_course, geo)
@@ -366,16 +368,18 @@ def resolve_prior(spec: str, data: LogData):
     return load_course(spec)
 
 
-def make_geometry(course, start, path_xy: np.ndarray, params: SlamParams) -> GridGeometry:
+def make_geometry(course, start, path_xy: np.ndarray, params: SlamParams, prior_course=None) -> GridGeometry:
+    """The grid: ``course``'s world (a course or ``MapFrame``) plus the margin, else the dead-reckoned
+    path's span; with ``map.align_prior`` its lines placed by ``prior_course``'s walls."""
     res = params.resolution
     if course is not None:
         x0, y0, x1, y1 = course.world
         k = math.ceil(params.map.margin / res)
         gx0, gy0 = x0 - k * res, y0 - k * res
-        if params.map.align_prior and params.prior not in ("", "none"):
+        if params.map.align_prior and prior_course is not None:
             # the grid's lines moved down to ox + j res: the prior's walls towards cell middles
             # (without a prior the course is only the world's frame: its walls are not known)
-            ox, oy = mid_cell_offsets(course, res)
+            ox, oy = mid_cell_offsets(prior_course, res)
             gx0 -= (gx0 - ox) % res
             gy0 -= (gy0 - oy) % res
         return GridGeometry.covering(gx0, gy0, x1 + k * res, y1 + k * res, res)
