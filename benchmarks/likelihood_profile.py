@@ -34,6 +34,11 @@ NO_PRIOR_OFFSETS = {**OFFSETS, "forward": np.linspace(-0.15, 0.15, 61)}
 VARIANTS = {"defaults": [], "align_prior": ["map.align_prior=true"], "prior_surfaces": ["map.prior_surfaces=true"]}
 
 
+def axis_unit(axis: str) -> tuple[float, str]:
+    """(factor from m or rad, unit) in which an axis's offsets are printed."""
+    return (1000.0, "mrad") if axis == "turn" else (100.0, "cm")
+
+
 def offsets_for(prior: str) -> dict[str, np.ndarray]:
     return OFFSETS if prior == "auto" else NO_PRIOR_OFFSETS
 
@@ -87,8 +92,8 @@ def main() -> None:
                     cells = []
                     for ax, off in offsets_for(a.prior).items():
                         at, below = peak(off, prof[ax])
-                        unit = 1000.0 if ax == "turn" else 100.0
-                        cells.append(f"{at * unit:+9.1f} {'mrad' if ax == 'turn' else 'cm':>4s} {below:7.1f}")
+                        scale, unit = axis_unit(ax)
+                        cells.append(f"{at * scale:+9.1f} {unit:>4s} {below:7.1f}")
                     row = name if label == "all" else f"  {label}"
                     print(f"{course:12s} {seed:4d} {row:16s} " + "  ".join(cells))
     if a.png and case:
@@ -102,7 +107,7 @@ def draw(path: Path, case, profs: dict[str, dict[str, np.ndarray]], offsets: dic
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     for ax, (axis, off) in zip(axes, offsets.items()):
-        scale, unit = (1000.0, "mrad") if axis == "turn" else (100.0, "cm")
+        scale, unit = axis_unit(axis)
         for name, prof in profs.items():
             ax.plot(off * scale, prof[axis] - prof[axis].max(), label=name)
         ax.axvline(0.0, color="k", lw=0.8)

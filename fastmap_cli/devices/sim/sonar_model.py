@@ -243,11 +243,9 @@ def fire(sx, sy, phi, segs, groups, mats, mtab, p, rng, since_neighbour):
         if u < p[P.US_OUTLIER_RATE]:
             r = p[P.US_MIN_RANGE] + uniform(rng) * (p[P.US_MAX_RANGE] - p[P.US_MIN_RANGE])
             t_echo = 2.0 * r / c
-    if t_echo > p[P.US_TIMEOUT]:
-        t_echo = 0.0
     if t_echo == 0.0:
-        return 0, t_echo
+        return 0, 0.0
     ticks = int(math.floor(t_echo / p[P.US_TICK] + p[P.US_TICK_PHASE] + 1e-9))
     if ticks * p[P.US_TICK] >= p[P.US_TIMEOUT] - 1e-9:
-        return 0, 0.0       # high for the whole time-out: the firmware reports no echo
+        return 0, 0.0       # no echo before the line was high for the whole time-out: the firmware reports 0
     return ticks, t_echo
