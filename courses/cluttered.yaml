@@ -5,8 +5,10 @@
 # and a wooden shelf are in it but not in the room: `added`), and three have been moved (the
 # round metal bin and the paper box by 0.5 m, the wooden crate turned by 35 degrees). The
 # robot drives round the room 0.8 m from the walls and then along the lane between the two
-# rows (28 m, 2.3 minutes), passing every object and every change within 0.35-0.8 m of its
-# side (IR range) with >= 0.35 m to spare.
+# rows (28 m, 2.3 minutes), passing every object and every change 0.40-0.70 m from the robot's
+# rim with >= 0.35 m to spare: within the GP2D12's 0.8 m, but the round and rectangular bins,
+# the prior's old bin and the pillar (0.65-0.70 m) lie past the 0.6 m at which the filter drops
+# IR readings (thesis 6.1): only the sonars see them.
 name: cluttered
 description: Cluttered room, eight objects of five materials; the prior has 2 objects missing, 2 extra and 3 moved.
 world: {xmin: 0.0, ymin: 0.0, xmax: 7.5, ymax: 6.5}

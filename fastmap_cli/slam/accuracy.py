@@ -97,8 +97,10 @@ def _loop5_log(workdir: Path, loop5_text: Path) -> Path:
 
 def run_case(case: Case, workdir: Path, loop5_text: Path | None,
              progress: Callable[[str], None] | None = None) -> dict:
-    """Run every seed of a case; returns its row (medians and worsts over the seeds)."""
+    """Run every seed of a case; returns its row (medians and worsts over the seeds). A
+    simulated case also scores the map of each log's true path (``truth_map``)."""
     from fastmap_cli.slam.run import run_slam
+    from fastmap_cli.slam.truth_map import truth_path_scores
 
     runs = []
     for seed in case.seeds:
@@ -114,6 +116,8 @@ def run_case(case: Case, workdir: Path, loop5_text: Path | None,
         m["cpu_seconds"] = time.process_time() - c0
         m["wall_seconds"] = time.perf_counter() - w0
         m["map_png"] = str(out / "map.png")
+        if case.kind == "sim":
+            m["truth_path"] = truth_path_scores(log, params)
         runs.append(m)
         if progress is not None:
             progress(f"  {case.label} seed {seed}: " + _one_line(case, m))
@@ -187,7 +191,16 @@ def summarise(case: Case, runs: list[dict]) -> dict:
         "changed_missed": _missed_objects(runs),
         "ate_ratio": ratio,
     })
+    truth = [m["truth_path"] for m in runs if "truth_path" in m]
+    if truth:   # the sensors' and map model's limit: the same scores for the true path's map
+        row.update({"truth_map_f1_median": float(np.median([t.get("map_f1", np.nan) for t in truth])),
+                    "truth_changed_found_share": _found_share(truth),
+                    "truth_changed_missed": _missed_objects(truth)})
     return row
+
+
+def _share(x: float) -> str:
+    return "-" if np.isnan(x) else f"{100 * x:.0f}%"
 
 
 def format_table(rows: list[dict]) -> str:
@@ -195,17 +208,21 @@ def format_table(rows: list[dict]) -> str:
     out = []
     if sim:
         out.append(f"{'case':<42} {'ATE/DR med':>10} {'worst':>6} {'ATE m':>6} {'final m':>7} {'P':>5} {'R':>5}"
-                   f" {'F1':>5} {'changed':>7} {'s/it':>6}")
+                   f" {'F1':>5} {'changed':>7} {'F1*':>5} {'chg*':>5} {'s/it':>6}")
         for r in sim:
-            ch = "-" if np.isnan(r["changed_found_share"]) else f"{100 * r['changed_found_share']:.0f}%"
             out.append(f"{r['case']:<42} {r['ate_ratio_median']:>10.2f} {r['ate_ratio_worst']:>6.2f}"
                        f" {r['ate_m_median']:>6.3f} {r['final_pose_error_m_median']:>7.3f}"
                        f" {r['map_precision_median']:>5.2f} {r['map_recall_median']:>5.2f} {r['map_f1_median']:>5.2f}"
-                       f" {ch:>7} {r['seconds_per_iteration']:>6.3f}")
+                       f" {_share(r['changed_found_share']):>7} {r.get('truth_map_f1_median', np.nan):>5.2f}"
+                       f" {_share(r.get('truth_changed_found_share', np.nan)):>5} {r['seconds_per_iteration']:>6.3f}")
+        out.append("F1*, chg*: the same scores for the map written at the true path (what the sensors and the"
+                   " map model can show at best)")
         for r in sim:
-            if r.get("changed_missed"):
-                out.append(f"{r['case']}: changed objects not found (in how many of {len(r['seeds'])} seeds): "
-                           + ", ".join(f"{k} {v}" for k, v in sorted(r["changed_missed"].items())))
+            for key, whose in (("changed_missed", "changed objects not found"),
+                               ("truth_changed_missed", "not found with the true path either")):
+                if r.get(key):
+                    out.append(f"{r['case']}: {whose} (in how many of {len(r['seeds'])} seeds): "
+                               + ", ".join(f"{k} {v}" for k, v in sorted(r[key].items())))
     for r in rows:
         if r["kind"] == "reference":
             out.append(f"{r['case']}: scan consistency {r['scan_consistency']:.3f}; closure score"
@@ -251,7 +268,8 @@ def targets(rows: list[dict]) -> list[str]:
         say(r["map_f1_median"] >= 0.9, f"{r['case']}: map F1 >= 0.9 (median {r['map_f1_median']:.2f})")
         if not np.isnan(r["changed_found_share"]):
             say(r["changed_found_share"] >= 0.9,
-                f"{r['case']}: >= 90 % of changed objects found ({100 * r['changed_found_share']:.0f} %)")
+                f"{r['case']}: >= 90 % of changed objects found ({100 * r['changed_found_share']:.0f} %;"
+                f" the true path's map: {_share(r.get('truth_changed_found_share', np.nan))})")
     loops = {r["particles"]: r for r in rows if r["kind"] == "sim" and r["course"] == LONG_LOOP and not r["prior"]
              and r["noise"] == 0.05}
     for n, bound in ((10000, 0.5), (1000, 0.7)):

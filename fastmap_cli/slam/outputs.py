@@ -252,15 +252,22 @@ def evaluate_result(data, truth_course, prior_course, geo: GridGeometry, occ, li
         dpe, dhe = mt.pose_error(dr[-1], truth[-1])
         out["dead_reckoning_final_pose_error_m"] = dpe
         if truth_course is not None:
-            outline, free = course_masks(truth_course, geo, "truth")
-            # cells inside closed objects can never be observed: not scored
-            region = mt.near_path(data.truth[:, :2], geo, params.output.metrics_range) & (outline | free)
-            out.update(mt.map_scores(occ, outline, region, params.map.occupied_threshold))
-            out["metrics_range_m"] = params.output.metrics_range
-            if prior_course is not None:
-                changes = mt.changes_between(truth_course.objects, prior_course.prior_objects)
-                out["changed_objects"] = mt.changed_object_report(changes, occ, outline, geo,
-                                                                  params.map.occupied_threshold)
+            out.update(map_report(data.truth[:, :2], truth_course, prior_course, geo, occ, params))
+    return out
+
+
+def map_report(truth_xy: np.ndarray, truth_course, prior_course, geo: GridGeometry, occ, params: SlamParams) -> dict:
+    """Map precision / recall / F1 of ``occ`` (ny, nx) against the course's truth, over the cells
+    within ``output.metrics_range`` m of the true path ``truth_xy`` (T, 2) m; with a prior
+    course, also the changed objects (``metrics.changed_object_report``)."""
+    outline, free = course_masks(truth_course, geo, "truth")
+    # cells inside closed objects can never be observed: not scored
+    region = mt.near_path(truth_xy, geo, params.output.metrics_range) & (outline | free)
+    out = mt.map_scores(occ, outline, region, params.map.occupied_threshold)
+    out["metrics_range_m"] = params.output.metrics_range
+    if prior_course is not None:
+        changes = mt.changes_between(truth_course.objects, prior_course.prior_objects)
+        out["changed_objects"] = mt.changed_object_report(changes, occ, outline, geo, params.map.occupied_threshold)
     return out
 
 
