@@ -3,9 +3,11 @@
 # and back to the start (about 4 minutes at 0.2 m/s). The outer wall is plaster; the four
 # sides of the central block are of different materials (wood, white paper, black, plaster)
 # and cabinets, a metal bin and a black box stand along the outer wall, so that the corridor
-# is not the same everywhere. The corridor's walls are 0.8 m from the path (the IR sensors
-# see them, the sonars see across); the features along the outer wall leave >= 0.4 m between
-# the robot and any object. Dead reckoning drifts metres over such a loop: drive it with
+# is not the same everywhere. The corridor's walls are 0.8 m from the path: the side IR beams
+# (20 degrees off the walls' normal) meet them 0.66 m out, past the 0.6 m at which the filter
+# drops IR readings (thesis 6.1), so the filter sees the walls with the sonars and uses about
+# a sixth of the IR readings (the features along the outer wall, and noise); the features
+# leave >= 0.4 m between the robot and any object. Dead reckoning drifts metres over such a loop: drive it with
 # `fastmap sim --steer truth` for a collision-free run (see README).
 name: long_loop
 description: Long loop (47 m, about 4 min) in a 1.6 m corridor ring around a central block; ends at the start.

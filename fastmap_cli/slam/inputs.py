@@ -32,11 +32,12 @@ from fastmap_cli.slam import budget, log_checks
 from fastmap_cli.slam.models import laser
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.models import sensor_models as sm
+from fastmap_cli.slam.models.contact import ContactMap, contact_map
 from fastmap_cli.slam.models.motion import OmniMotion
 from fastmap_cli.slam.models.odometry import OdometryMotion, odometry_deltas
 from fastmap_cli.slam.params import FilterParams, SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
-from fastmap_cli.slam.sharedmap.prior import mid_cell_offsets, prior_arrays, prior_surfaces
+from fastmap_cli.slam.sharedmap.prior import course_masks, mid_cell_offsets, prior_arrays, prior_surfaces
 
 NEEDED = "/motor/pots"
 RANGE_TOPICS = ("/ir/adc", "/us/ticks")
@@ -131,6 +132,16 @@ def omni_frame(data: LogData, params: SlamParams):
     return prior_course, frame, start
 
 
+def prior_contact(prior_course, geo, params: SlamParams, description: dict) -> ContactMap | None:
+    """Where a particle touches the prior course's outline (``motion.stall_contact`` > 0 and
+    a prior in use), else None."""
+    if prior_course is None or params.motion.stall_contact <= 0:
+        return None
+    outline, _ = course_masks(prior_course, geo, "prior")
+    reach = float(description.get("radius", 0.0)) + params.motion.stall_contact
+    return contact_map(outline, geo.x0, geo.y0, geo.resolution, reach)
+
+
 def omni_job(data: LogData, params: SlamParams, iterations, prior_course, frame, start, reference, path_xy,
              times=None) -> Job:
     """The Job of a robot / simulator log from its iterations (a list, or the online mode's growing
@@ -145,7 +156,8 @@ def omni_job(data: LogData, params: SlamParams, iterations, prior_course, frame,
     return Job(kind="omni", data=data, iterations=iterations,
                times=np.array([it.t1 for it in iterations]) if times is None else times,
                start=start, reference=reference, geometry=geo, model=model, prior=prior,
-               motion=OmniMotion(params.motion, float(data.description["wheels"]["base_radius"])),
+               motion=OmniMotion(params.motion, float(data.description["wheels"]["base_radius"]),
+                                 prior_contact(prior_course, geo, params, data.description)),
                filter_params=params.filter, prior_course=prior_course, truth_course=data.course,
                meta=_meta(data.description, data.metadata, params), prior_surface=surface)
 

@@ -42,16 +42,20 @@ class MotionParams:
     noise_scale: float = 1.5
     min_translation_sigma: float = 0.002   # m per tick, even when standing still
     min_rotation_sigma: float = 0.002      # rad per tick
-    stall_probability: float = 0.0         # share of particles that move only a uniform fraction (0..1)
+    stall_probability: float = 0.05        # share of particles that move only a uniform fraction (0..1)
                                            # of their velocity this tick: a robot pinned or slipping
-    stall_prior: float = 0.0               # > 0: how often the robot really stalls; the stalled proposals
+    stall_prior: float = 0.001             # > 0: how often the robot really stalls; the stalled proposals
                                            # are weighted by stall_prior / stall_probability (the others by
                                            # (1 - stall_prior) / (1 - stall_probability)), so that proposing
                                            # many stalls keeps the pinned hypothesis alive without slowing
                                            # the estimate when the robot drives freely. 0: no weighting
-    stall_persist: float = 0.0             # > 0: a particle's stall lasts: a stalled particle is still
+    stall_persist: float = 0.8             # > 0: a particle's stall lasts: a stalled particle is still
                                            # stalled next tick with this probability (stall_probability and
                                            # stall_prior then start a stall). 0: each tick on its own
+    stall_contact: float = 0.05            # > 0 (m): a particle stalls only where its rim, moved on as
+                                           # commanded, comes within this distance of the prior map's outline
+                                           # (a robot is pinned only against something); without a prior map
+                                           # it never stalls. 0: anywhere
 
 
 @dataclass
@@ -353,6 +357,7 @@ class SlamParams:
             "map.fade": 0 < self.map.fade <= 1,
             "motion.stall_probability": self.motion.stall_probability <= 1,
             "motion.stall_prior": self.motion.stall_prior <= 1, "motion.stall_persist": self.motion.stall_persist < 1,
+            "motion.stall_contact": self.motion.stall_contact <= 1,
             "filter.resample_ess": self.filter.resample_ess <= 1,
             "filter.likelihood_power": self.filter.likelihood_power > 0, "ir.max_range": self.ir.max_range > 0,
             "sonar.max_range": self.sonar.max_range > 0, "ir.outlier": self.ir.outlier < 1,

@@ -15,6 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
+from fastmap_cli.slam.models.contact import ContactMap
 from fastmap_cli.slam.params import MotionParams
 
 
@@ -25,9 +26,12 @@ class OmniMotion:
     ``t1 - t0`` s; the reading poses are at the time fractions ``taus``.
     """
 
-    def __init__(self, params: MotionParams, base_radius: float):
+    def __init__(self, params: MotionParams, base_radius: float, contact: ContactMap | None = None):
+        """``contact``: where a particle touches the prior map (``motion.stall_contact``; None:
+        there is no prior map, and with ``stall_contact`` > 0 no particle stalls)."""
         self.params = params
         self.base_radius = float(base_radius)
+        self.contact = contact
         self.log_correction: np.ndarray | None = None
 
     def initial_drift(self, n: int, rng: np.random.Generator) -> np.ndarray | None:
@@ -51,18 +55,43 @@ class OmniMotion:
         vel = sample_velocities(it.motion, len(poses), dt, rng, p, self.base_radius)
         self.log_correction = None
         if p.stall_probability > 0:
-            u = rng.random((len(poses), 2))
-            if drift is None:
-                was = np.zeros(len(poses), bool)
-                stalled = u[:, 0] < p.stall_probability
-            else:
-                was = drift[:, 0] > 0
-                stalled = np.where(was, u[:, 0] < p.stall_persist, u[:, 0] < p.stall_probability)
-                drift[:, 0] = stalled
-            vel[stalled] *= u[stalled, 1:2]
-            if p.stall_prior > 0:
-                self.log_correction = stall_correction(stalled, was, p.stall_probability, p.stall_prior)
+            self._stall(poses, vel, dt, rng, drift)
         return move(poses, vel, dt, it.taus)
+
+    def _stall(self, poses: np.ndarray, vel: np.ndarray, dt: float, rng: np.random.Generator,
+               drift: np.ndarray | None) -> None:
+        """Slow the stalled proposals' velocities ``vel`` (M, 3) in place; update the stall
+        state ``drift`` and ``log_correction``. With ``stall_contact`` only the particles that
+        touch the prior map draw (the others drive on, and draw nothing from ``rng``)."""
+        p = self.params
+        m = len(poses)
+        sel = np.flatnonzero(self._touching(poses, vel, dt)) if p.stall_contact > 0 else np.arange(m)
+        was = np.zeros(m, bool) if drift is None else drift[:, 0] > 0
+        stalled = np.zeros(m, bool)
+        if len(sel):
+            u = rng.random((len(sel), 2))
+            if drift is None:
+                stalled[sel] = u[:, 0] < p.stall_probability
+            else:
+                stalled[sel] = np.where(was[sel], u[:, 0] < p.stall_persist, u[:, 0] < p.stall_probability)
+            hit = stalled[sel]
+            vel[sel[hit]] *= u[hit, 1:2]
+        if drift is not None:
+            drift[:, 0] = stalled   # a stall ends where the particle no longer touches
+        if p.stall_prior > 0 and len(sel):
+            corr = np.zeros(m)    # where no stall can happen, the model and the proposal agree
+            corr[sel] = stall_correction(stalled[sel], was[sel], p.stall_probability, p.stall_prior)
+            self.log_correction = corr
+
+    def _touching(self, poses: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
+        """(M,) bool: the particles whose centre, driven on for dt s at ``vel`` (M, 3) (the
+        chord of the arc), would touch the prior map."""
+        if self.contact is None:
+            return np.zeros(len(poses), bool)
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        end = np.column_stack((poses[:, 0] + (c * vel[:, 0] - s * vel[:, 1]) * dt,
+                               poses[:, 1] + (s * vel[:, 0] + c * vel[:, 1]) * dt))
+        return self.contact.touching(end)
 
 
 def stall_correction(stalled: np.ndarray, was: np.ndarray, proposed: float, prior: float) -> np.ndarray:
