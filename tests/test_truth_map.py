@@ -35,10 +35,9 @@ def test_a_path_off_the_truth_maps_worse(misplaced_log):
     params = SlamParams(particles=1, seed=1, prior="none")
     job = inputs.load_job(misplaced_log, params)
     truth = truth_path_scores(misplaced_log, params)
-    job.data.truth = job.data.truth.copy()
-    job.data.truth[:, 1] += 0.15   # the path 15 cm off: the walls land 3 cells away
-    truth_xy = job.data.truth[:, :2] - [0.0, 0.15]
-    off = map_report(truth_xy, job.truth_course, job.prior_course, job.geometry, truth_path_map(job), params)
+    true_xy = job.data.truth[:, :2].copy()
+    job.data.truth = job.data.truth + [0.0, 0.15, 0.0]   # the path 15 cm off: the walls land 3 cells away
+    off = map_report(true_xy, job.truth_course, job.prior_course, job.geometry, truth_path_map(job, params), params)
     assert off["map_f1"] < truth["map_f1"] - 0.1, (off["map_f1"], truth["map_f1"])
 
 

@@ -13,9 +13,8 @@ import dataclasses
 
 import numpy as np
 
-from fastmap_cli.errors import UserError
-from fastmap_cli.slam.metrics import interpolate_poses
 from fastmap_cli.slam.models import observation as ob
+from fastmap_cli.slam.truth_map import true_iterations
 
 AXES = ("forward", "left", "turn")
 
@@ -47,15 +46,8 @@ def truth_profiles(job, dpmap, offsets: dict[str, np.ndarray], write: bool = Fal
     ``write``: after scoring an iteration, write its readings at the true poses (every particle
     inherits them), so that each iteration is scored against the map of the true path so far:
     the filter's situation without a prior, had it kept the true path."""
-    data = job.data
-    if getattr(data, "truth", None) is None or len(data.truth) < 2:
-        raise UserError(getattr(data, "path", "log"), "has no /truth/pose: the profile needs a simulator log")
     total = {axis: np.zeros(len(v)) for axis, v in offsets.items()}
-    for it in job.iterations:
-        if not len(it.beams):
-            continue
-        t = it.t0 + it.taus * (it.t1 - it.t0)
-        true_slots = interpolate_poses(t, data.truth_t, data.truth)
+    for it, true_slots in true_iterations(job, "the profile"):
         for axis, v in offsets.items():
             loglik, _, _ = dpmap.evaluate(shifted(true_slots, axis, v), it.beams, np.zeros(len(v), np.int64))
             total[axis] += loglik

@@ -9,6 +9,8 @@ the true path.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from fastmap_cli.errors import UserError
@@ -16,23 +18,27 @@ from fastmap_cli.slam import inputs
 from fastmap_cli.slam.metrics import interpolate_poses
 from fastmap_cli.slam.outputs import map_report
 from fastmap_cli.slam.params import SlamParams
+from fastmap_cli.slam.run import new_map
 from fastmap_cli.slam.sharedmap import occupancy as oc
-from fastmap_cli.slam.sharedmap.dpmap import SharedMap
 
 
-def truth_path_map(job) -> np.ndarray:
-    """Occupancy (ny, nx) float32 (NaN: never observed) of the job's readings written at the
-    true poses, on the job's grid over its prior (if any)."""
+def true_iterations(job, what: str) -> Iterator[tuple[object, np.ndarray]]:
+    """``(iteration, its true slot poses (S, 3))`` for every iteration of ``job`` with readings;
+    a log without ``/truth/pose`` is refused in one line saying that ``what`` needs a simulator log."""
     data = job.data
     if getattr(data, "truth", None) is None or len(data.truth) < 2:
-        raise UserError(getattr(data, "path", "log"), "has no /truth/pose: the true path's map needs a simulator log")
-    prior_d, prior_h = job.prior if job.prior is not None else (None, None)
-    dpmap = SharedMap(1, job.geometry, job.model, prior_d=prior_d, prior_h=prior_h, prior_s=job.prior_surface)
+        raise UserError(getattr(data, "path", "log"), f"has no /truth/pose: {what} needs a simulator log")
     for it in job.iterations:
-        if not len(it.beams):
-            continue
-        t = it.t0 + it.taus * (it.t1 - it.t0)
-        dpmap.write_path(interpolate_poses(t, data.truth_t, data.truth)[None], [it.beams])
+        if len(it.beams):
+            yield it, interpolate_poses(it.t0 + it.taus * (it.t1 - it.t0), data.truth_t, data.truth)
+
+
+def truth_path_map(job, params: SlamParams) -> np.ndarray:
+    """Occupancy (ny, nx) float32 (NaN: never observed) of the job's readings written at the
+    true poses, on the job's grid over its prior (if any), in a map made as a run's is."""
+    dpmap = new_map(job, 1, params)
+    for it, slots in true_iterations(job, "the true path's map"):
+        dpmap.write_path(slots[None], [it.beams])
     return oc.particle_occupancy(dpmap, 0)
 
 
@@ -41,5 +47,5 @@ def truth_path_scores(log_path, params: SlamParams) -> dict:
     job = inputs.load_job(log_path, params)
     if job.truth_course is None:
         raise UserError(log_path, "has no course attached: the true path's map cannot be scored")
-    occ = truth_path_map(job)
+    occ = truth_path_map(job, params)
     return map_report(job.data.truth[:, :2], job.truth_course, job.prior_course, job.geometry, occ, params)
