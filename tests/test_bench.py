@@ -50,6 +50,13 @@ def test_bench_writes_a_row_per_configuration(tmp_path):
         assert r["mean_s"] > 0 and r["p95_s"] >= r["mean_s"] * 0.5 and r["peak_memory_mb"] > 0
         assert r["cells_per_s"] > 0
     assert "speedup_vs_reference" in rows[0] and "speed-up over the reference at 0.10 m" in stdout
+    # where the shared grid's time goes: every phase timed, together the whole iteration
+    for r in rows[::2]:
+        ms = r["phase_ms"]
+        assert list(ms) == list(B.PHASES) + ["other"]
+        assert ms["score"] > 0 and ms["write"] > 0 and ms["motion"] > 0
+        assert min(ms.values()) >= 0 and abs(sum(ms.values()) - 1000 * r["mean_s"]) < 1e-6 * 1000 * r["mean_s"] + 1e-9
+    assert f"N=20 res=0.10 threads=1: motion {rows[2]['phase_ms']['motion']:.1f} score" in stdout
 
 
 def test_thread_counts_take_turns_in_one_process(tmp_path):

@@ -202,3 +202,50 @@ def test_grid_entries_die_with_their_nodes():
     # the root now holds what the survivor saw, twice over
     d, h, s = shared.observed(0)
     assert d.max() > 0 and (s == 2).any()
+
+
+def _pieces(events, start, items, split):
+    """Each piece's items and its starting stack, walked as a thread walks its piece."""
+    bounds, stacks, depths, head, tail = split
+    out = []
+    for c in range(len(depths)):
+        stack = [int(v) for v in stacks[c, :depths[c]]]
+        got = [] if head[c, 0] < 0 else [(stack[-1], int(items[k])) for k in range(head[c, 0], head[c, 1])]
+        for q in range(bounds[c], bounds[c + 1]):
+            v = int(events[q]) - 1
+            if v >= 0:
+                stack.append(v)
+                hi = tail[c] if q == bounds[c + 1] - 1 and tail[c] >= 0 else start[v + 1]
+                got += [(v, int(items[k])) for k in range(start[v], hi)]
+            else:
+                stack.pop()
+        out.append(got)
+    return out
+
+
+@given(st.integers(1, 6), st.integers(0, 10_000), st.booleans())
+@settings(max_examples=60, deadline=None)
+def test_split_walk_hands_every_item_to_one_piece_under_its_node(n_chunks, seed, heavy_root):
+    """Cuts before an enter or among a node's items: every item is handled once, by a piece
+    whose walk stands at the item's node, and the pieces' work is about equal."""
+    rng = np.random.default_rng(seed)
+    n = 30
+    geo = GridGeometry(0.0, 0.0, 0.1, 20, 20)
+    shared = SharedMap(n, geo, ob.model_vector(0.1, 1.0 / 3.0), pool_slots=64)
+    drive([shared], rng, n, int(rng.integers(0, 6)), geo)
+    cap = len(shared.tree[0])
+    node = np.zeros(n, np.int32) if heavy_root else shared.node   # all at the root, as in the first iterations
+    events, _, _ = walk.walk_events(shared.tree, shared.tables[2], walk.subtree_counts(shared.tree[0], node, cap),
+                                    1.0, 0.0)
+    start, items = walk.group_by_node(node, cap)
+    weight = rng.uniform(20.0, 80.0, n)
+    lay = shared.tables[2].astype(np.float64)
+    split = walk.split_walk(events, lay, n_chunks, start, weight)
+    pieces = _pieces(events, start, items, split)
+    handled = sorted(j for got in pieces for _, j in got)
+    assert handled == list(range(n))
+    assert all(v == node[j] for got in pieces for v, j in got)
+    if heavy_root:
+        # the root's items alone: each piece's share within one item of an equal one
+        work = [sum(weight[k] for k in range(n) if items[k] in {j for _, j in got}) for got in pieces]
+        assert max(work) - min(work) <= 2 * weight.max(), work

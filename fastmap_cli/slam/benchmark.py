@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fastmap_cli.slam.sharedmap.dpmap import PHASES as MAP_PHASES
+
 MAP_SIZE = 15.0
 
 
@@ -134,6 +136,7 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
         f.step(I.Iteration(0.0, 0.3, np.array([0.05, 0, 0]), np.zeros(1), _tiny_beam(its)))
         jit_s += time.perf_counter() - t
     seconds = np.zeros((len(threads), len(its)))
+    phases = np.zeros((len(threads), len(PHASES)))   # summed seconds per thread count
     map_mb = 0.0
     for k in range(len(threads)):
         dpmap = cls(particles, geo, model, threads=max(threads))   # NaiveMap takes and ignores threads
@@ -142,7 +145,9 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
         for i, it in enumerate(its):
             c = (i + k) % len(threads)
             dpmap.threads = threads[c]
+            before = phase_seconds(pf)
             seconds[c, i] = pf.step(it).seconds
+            phases[c] += phase_seconds(pf) - before
         map_mb = max(map_mb, dpmap.nbytes() / 2**20)
         del pf, dpmap
     cells = _cells_traced(its, params, geo, start) * particles
@@ -157,8 +162,28 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
     }
     return [{**shared, "threads": t, "interleaved_with": [u for u in threads if u != t],
              "mean_s": float(sec.mean()), "p95_s": float(np.percentile(sec, 95)),
-             "cells_per_s": float(cells.sum() / sec.sum())}
-            for t, sec in zip(threads, seconds)]
+             "cells_per_s": float(cells.sum() / sec.sum()), "phase_ms": phase_ms(ph, sec)}
+            for t, sec, ph in zip(threads, seconds, phases)]
+
+
+# where an iteration's time goes: the filter's motion step, then the shared map's steps
+PHASES = ("motion",) + MAP_PHASES
+
+
+def phase_seconds(pf) -> np.ndarray:
+    """The seconds filter ``pf`` has spent so far in each of ``PHASES`` (zeros for a map
+    that does not time its steps: the reference)."""
+    spent = getattr(pf.map, "phase_s", {})
+    return np.array([pf.motion_s] + [spent.get(name, 0.0) for name in MAP_PHASES])
+
+
+def phase_ms(summed: np.ndarray, seconds: np.ndarray) -> dict:
+    """Milliseconds per iteration in each phase, and ``other`` (what the iteration spent
+    outside them: weights, resampling, bookkeeping)."""
+    n = max(len(seconds), 1)
+    out = {name: 1000.0 * float(v) / n for name, v in zip(PHASES, summed)}
+    out["other"] = 1000.0 * float(seconds.sum() - summed.sum()) / n
+    return out
 
 
 def _tiny_beam(its):
@@ -288,6 +313,13 @@ def format_table(rows: list[dict]) -> str:
         lines.append(f"{r['impl']:7s} {r['particles']:>6d} {r['resolution']:>5.2f} {r.get('threads', 1):>3d} "
                      f"{beams:>8s} {r['mean_s']:>10.4f} {r['p95_s']:>9.4f} {r['cells_per_s'] / 1e6:>9.1f} "
                      f"{r['peak_memory_mb']:>8.0f} {r['jit_s']:>6.2f} {sp:>7s} {st:>8s}")
+    timed = [r for r in rows if r["impl"] == "shared" and "phase_ms" in r]
+    if timed:
+        lines.append("where an iteration's time goes (ms): " + ", ".join(PHASES) + ", other")
+        for r in timed:
+            ms = r["phase_ms"]
+            lines.append(f"  N={r['particles']} res={r['resolution']:.2f} threads={r.get('threads', 1)}: "
+                         + " ".join(f"{name} {ms[name]:.1f}" for name in PHASES + ("other",)))
     shared = {(r["particles"], r["resolution"]): r for r in rows if r["impl"] == "shared" and "mean_s" in r
               and r.get("threads", 1) == 1}
     for res in sorted({k[1] for k in shared}):

@@ -90,6 +90,7 @@ class ParticleFilter:
         self.hist_parent: list[np.ndarray] = []
         self.keep_slots = keep_slots                     # also keep the survivors' slot poses (``path``)
         self.hist_slots: list[np.ndarray] = []
+        self.motion_s = 0.0                              # seconds spent proposing poses so far
 
     @property
     def flat(self) -> bool:
@@ -106,6 +107,7 @@ class ParticleFilter:
             parents = np.repeat(np.arange(self.n), self.children)
             drift = None if self.drift is None else self.drift[parents]
             new_poses, slots = self.motion.sample(self.poses[parents], it, self.rng, drift)
+        self.motion_s += time.perf_counter() - t0
         # the proposal's importance weights, when it is not the motion model itself
         correction = getattr(self.motion, "log_correction", None)
         power = self.fp.likelihood_power

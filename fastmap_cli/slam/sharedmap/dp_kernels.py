@@ -72,28 +72,38 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
     events, room, _ = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
     undo, marks = walk.undo_stack(room, events.shape[0])
-    score_events(events, 0, events.shape[0], start, items, toff, tcls, slots, rd, rh, rs, undo, marks,
+    score_events(events, 0, events.shape[0], -1, -1, -1, start, items, toff, tcls, slots, rd, rh, rs, undo, marks,
                  np.int64(0), 0, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, new_bests(),
                  loglik_out, best_out, inlier_out, share_out)
 
 
 @njit(cache=True, nogil=True)
-def score_events(events, q0, q1, start, items, toff, tcls, slots, vd, vh, vs, undo, marks, top, depth,
-                 pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, bests,
+def score_events(events, q0, q1, head_lo, head_hi, tail_hi, start, items, toff, tcls, slots, vd, vh, vs, undo, marks,
+                 top, depth, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, bests,
                  loglik_out, best_out, inlier_out, share_out):
     """Walk ``events[q0:q1]`` over the dense view ``(vd, vh, vs)`` (standing at ``top, depth``
     of the undo stack), scoring the particles ``items[start[v]:start[v + 1]]`` of every node
     v entered (``evaluate``'s loop; a thread's piece of it in ``threaded``); ``bests``: the
-    candidate culling's running bests (``scoring.new_bests``)."""
+    candidate culling's running bests (``scoring.new_bests``). A piece cut among a node's
+    items (``walk.split_walk``) first scores ``items[head_lo:head_hi]`` (of the node the view
+    stands at; ``head_lo`` -1: none) and takes the last entered node's items only up to
+    ``tail_hi`` (-1: all)."""
     lp = np.zeros(64, np.float64)
     cells = np.empty(max_cells, np.int32)
     seg = np.empty(max_cells, np.float64)
     s_in = np.empty(max_cells, np.float64)
+    if head_lo >= 0:
+        for k in range(head_lo, head_hi):
+            j = items[k]
+            loglik_out[j] = score_particle(j, vd, vh, vs, pd, ph, ps, fade_pow, now, grid,
+                                           slot_poses, beams, model, cells, seg, s_in, lp, bests, best_out,
+                                           inlier_out, share_out)
     for q in range(q0, q1):
         v = events[q] - 1
         if v >= 0:
             top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
-            for k in range(start[v], start[v + 1]):
+            hi = tail_hi if q == q1 - 1 and tail_hi >= 0 else start[v + 1]
+            for k in range(start[v], hi):
                 j = items[k]
                 loglik_out[j] = score_particle(j, vd, vh, vs, pd, ph, ps, fade_pow, now, grid,
                                                slot_poses, beams, model, cells, seg, s_in, lp, bests, best_out,
@@ -256,7 +266,9 @@ def write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gsta
                     if start == stop:
                         od, oh, ost = rd[c], rh[c], rs[c]
                     else:
-                        od, oh, ost = g.lookup_below(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
+                        # inlined: as a called function (12 arguments, 9 of them arrays) it took
+                        # twice the time of the probes themselves
+                        od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
                     slots[s, 0] = c      # the empty slot the probe ended on is the entry's place
                     tcnt[t] += 1
                     gstate[1] += 1

@@ -16,6 +16,7 @@ and the benchmark can use either:
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numba
@@ -108,6 +109,8 @@ class SharedMap:
         self._share = np.zeros((1, 1, 1), np.float32)
         self._mark = np.zeros(cap, np.int32)
         self._held = np.zeros(cap, np.uint8)
+        # seconds spent in each step so far (``fastmap bench`` reports them per iteration)
+        self.phase_s = dict.fromkeys(PHASES, 0.0)
 
     # ---- the filter step -------------------------------------------------------------
     def _nodes_of(self, parents) -> np.ndarray:
@@ -115,6 +118,7 @@ class SharedMap:
 
     def evaluate(self, slot_poses: np.ndarray, beams: np.ndarray,
                  parents: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t0 = time.perf_counter()
         geo = self.geo
         m = len(slot_poses)
         loglik = np.zeros(m, np.float64)
@@ -132,16 +136,19 @@ class SharedMap:
                 threaded.evaluate(*args, self._piece_views(), dk.cells_written(beams, geo.resolution))
             else:
                 dk.evaluate(*args)
+        self.phase_s["score"] += time.perf_counter() - t0
         return loglik, best, inlier
 
     def commit(self, idx: np.ndarray, slot_poses: np.ndarray, beams: np.ndarray, best: np.ndarray,
                inlier: np.ndarray, parents: np.ndarray | None = None) -> None:
         """Keep scored poses ``idx`` (sorted, repeats allowed) with their readings."""
+        t0 = time.perf_counter()
         self.now += 1
         geo = self.geo
         idx = np.ascontiguousarray(idx, np.int64)
         old = self.node.copy()
         new_node, tgt_node, tgt_src = dk.plan_commit(self.tree, self._nodes_of(parents), idx, self._mark)
+        t0 = self._phase("plan", t0)
         on_threads = False   # pruning goes on threads where writing does
         if len(beams):
             args = (self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
@@ -156,13 +163,22 @@ class SharedMap:
                 self.pool = threaded.insert(*args, self._piece_views(), self.reserve)
             else:
                 self.pool = dk.insert(*args)
+        t0 = self._phase("write", t0)
         prune = threaded.prune if on_threads else dk.prune
         self.pool = prune(self.tree, self.tables, self.pool, self.gstate, self.fheads, self.root,
                           old, new_node, self._held)
         self.node = new_node
+        t0 = self._phase("prune", t0)
         top, live = int(self.gstate[0]), int(self.gstate[2])
         if (top - live) * 2 > top and top - live > (1 << 16):
             g.compact(self.tables, self.tree[5], self.pool, self.gstate, self.fheads)
+        self._phase("compact", t0)
+
+    def _phase(self, name: str, t0: float) -> float:
+        """Add the seconds since ``t0`` to phase ``name``; returns now."""
+        t = time.perf_counter()
+        self.phase_s[name] += t - t0
+        return t
 
     def write_path(self, slot_poses, beams_per_step) -> None:
         """Write readings as particle 0 at known poses, one commit per step, every particle
@@ -255,6 +271,10 @@ class SharedMap:
                 break
         return problems
 
+
+# The map's steps timed in ``phase_s``: scoring (with the quick passes), planning the commit,
+# writing the survivors' readings, pruning the tree, compacting the pool.
+PHASES = ("score", "plan", "write", "prune", "compact")
 
 # Below about this many cells to read or write, starting the threads costs more than they save.
 PARALLEL_MIN_CELLS = 50_000

@@ -368,12 +368,6 @@ def lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell)
 
 
 @njit(cache=True, nogil=True)
-def lookup_below(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell):
-    """:func:`lookup_a` as a called (not inlined) function, for rare paths in hot loops."""
-    return lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, cell)
-
-
-@njit(cache=True, nogil=True)
 def absorb(tables, pool, gstate, fheads, keep, other):
     """Merge node ``other``'s entries into ``keep``'s table; ``keep``'s win conflicts.
 

@@ -1,9 +1,10 @@
 """The scoring and writing walks of ``dp_kernels`` split over threads (``--threads``).
 
 Each walk (``walk``) is cut into one piece per thread of about equal work
-(``walk.split_walk``). A piece works on its own copy of the root's dense arrays: it first
-lays the ancestors of its first node, then walks its events exactly as the one-thread
-kernel does. Every particle is thus scored against the same dense view, with the same
+(``walk.split_walk``; a cut may fall among one node's particles or survivors). A piece
+works on its own copy of the root's dense arrays: it first lays the ancestors of its first
+node (and the node, when the piece starts among its items), then walks its events exactly
+as the one-thread kernel does. Every particle is thus scored against the same dense view, with the same
 arithmetic, as on one thread, and every survivor writes the same values into its own
 node's table: results do not depend on the thread count (a test).
 
@@ -70,26 +71,24 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
     pd, ph, ps = prior
     events, room, _ = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
-    work = np.empty(cap, np.float64)
-    for v in range(cap):
-        work[v] = tcnt[v] + (start[v + 1] - start[v]) * cells_each
-    bounds, stacks, depths = walk.split_walk(events, work, n_pieces)
+    bounds, stacks, depths, head, tail = walk.split_walk(events, tcnt.astype(np.float64), n_pieces, start,
+                                                         np.full(items.shape[0], cells_each))
     for c in prange(n_pieces):
-        _score_piece(c, bounds, stacks, depths, events, room, start, items, toff, tcls, slots, root, views, pd, ph,
-                     ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out,
-                     share_out)
+        _score_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, toff, tcls, slots, root,
+                     views, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out,
+                     inlier_out, share_out)
 
 
 @njit(cache=True, nogil=True)
-def _score_piece(c, bounds, stacks, depths, events, room, start, items, toff, tcls, slots, root, views, pd, ph,
-                 ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out,
-                 share_out):
+def _score_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, toff, tcls, slots, root,
+                 views, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out,
+                 inlier_out, share_out):
     """Piece c of the scoring walk (one thread's share of ``evaluate``)."""
     vd, vh, vs, undo, marks, top, depth = _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room,
                                                       events.shape[0])
-    dk.score_events(events, bounds[c], bounds[c + 1], start, items, toff, tcls, slots, vd, vh, vs, undo, marks, top,
-                    depth, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, new_bests(),
-                    loglik_out, best_out, inlier_out, share_out)
+    dk.score_events(events, bounds[c], bounds[c + 1], head[c, 0], head[c, 1], tail[c], start, items, toff, tcls,
+                    slots, vd, vh, vs, undo, marks, top, depth, pd, ph, ps, fade_pow, now, grid, slot_poses, beams,
+                    model, max_cells, new_bests(), loglik_out, best_out, inlier_out, share_out)
 
 
 @njit(cache=True, nogil=True)
@@ -154,10 +153,22 @@ def _fill_grown(tables, slots, nodes, moved, lo, hi):
             g.fill_grown(tables, slots, nodes[m], moved[m, 0], moved[m, 1])
 
 
+# What a writing round's work costs, for cutting it into equal pieces, in units of a
+# survivor that writes into a fresh node under a laid parent (measured at 10,000 particles:
+# about 80,000 cycles each): one that writes in place probes a table that holds most of its
+# cells already (1.8), one whose node lies below unlaid ancestors probes them for each new
+# cell (2.0-2.2), and laying an entry costs 0.15 of a cell one survivor writes (with these
+# the two pieces' cycles came within 2-12 % of each other, with the walk's LAY_COST 20-80 %).
+WRITE_IN_PLACE = 1.8
+WRITE_BELOW_UNLAID = 2.0
+WRITE_LAY = 0.15
+
+
 @njit(cache=True, nogil=True)
-def _round_walk(T, tcnt, tgt_node, todo, cells_each, n_pieces):
+def _round_walk(T, tcnt, tgt_node, todo, cells_each, n_pieces, in_place):
     """The walk of a writing round over the survivors ``todo``'s nodes, cut into
-    ``n_pieces``: (events, room, laid, start, items, bounds, stacks, depths)."""
+    ``n_pieces`` by the survivors' estimated costs (``in_place``: per target, whether it is
+    written in place): (events, room, laid, start, items) and the cut (``walk.split_walk``)."""
     parent = T[0]
     cap = parent.shape[0]
     sub = np.empty(todo.shape[0], np.int32)
@@ -167,12 +178,21 @@ def _round_walk(T, tcnt, tgt_node, todo, cells_each, n_pieces):
                                           walk.LAY_COST)
     front = walk.frontiers(parent, laid, sub)
     start, items = walk.group_by_node(front, cap)
-    work = np.empty(cap, np.float64)
+    lay = np.zeros(cap, np.float64)
     for v in range(cap):
-        work[v] = tcnt[v] * walk.LAY_COST if laid[v] else 0.0
-        work[v] += (start[v + 1] - start[v]) * cells_each
-    bounds, stacks, depths = walk.split_walk(events, work, n_pieces)
-    return events, room, laid, start, items, bounds, stacks, depths
+        if laid[v]:
+            lay[v] = tcnt[v] * WRITE_LAY
+    weight = np.empty(items.shape[0], np.float64)
+    for k in range(items.shape[0]):
+        i = items[k]
+        m = todo[i]
+        t = sub[i]
+        w = WRITE_IN_PLACE if in_place[m] else 1.0
+        if (parent[t] if t != front[i] else t) != front[i]:
+            w = max(w, WRITE_BELOW_UNLAID)
+        weight[k] = w * cells_each
+    bounds, stacks, depths, head, tail = walk.split_walk(events, lay, n_pieces, start, weight)
+    return events, room, laid, start, items, bounds, stacks, depths, head, tail
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -185,20 +205,20 @@ def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tg
     n_pieces = views[0].shape[0]
     toff, tcls, tcnt = tables
     slots, fv = pool
-    events, room, laid, start, items, bounds, stacks, depths = plan
+    events, room, laid, start, items, bounds, stacks, depths, head, tail = plan
     done = np.zeros(todo.shape[0], np.uint8)
     added = np.zeros((n_pieces, 3), np.int64)
     for c in prange(n_pieces):
-        _write_piece(c, bounds, stacks, depths, events, room, start, items, laid, todo, done, added, parent, toff,
-                     tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams,
-                     best, inlier, share, max_cells)
+        _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added,
+                     parent, toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos,
+                     slot_poses, beams, best, inlier, share, max_cells)
     return np.sum(added[:, 1]), done
 
 
 @njit(cache=True, nogil=True)
-def _write_piece(c, bounds, stacks, depths, events, room, start, items, laid, todo, done, added, parent, toff, tcls,
-                 tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best,
-                 inlier, share, max_cells):
+def _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added, parent,
+                 toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
+                 beams, best, inlier, share, max_cells):
     """Piece c of a writing round (one thread's share of ``_write_round``); counts its new
     entries in ``added[c, 1]``."""
     vd, vh, vs, undo, marks, top, depth = _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room,
@@ -206,20 +226,34 @@ def _write_piece(c, bounds, stacks, depths, events, room, start, items, laid, to
     bufs = (np.empty(max_cells, np.int32), np.empty(max_cells, np.float64), np.empty(max_cells, np.float64),
             np.empty(max_cells, np.float64), np.empty(max_cells, np.float64))
     count = added[c]
+    if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
+        _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent, toff,
+                     tcls, tcnt, slots, fv, vd, vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
+                     beams, best, inlier, share, bufs)
+    last = bounds[c + 1] - 1
     for q in range(bounds[c], bounds[c + 1]):
         v = events[q] - 1
         if v >= 0:
             top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
-            for k in range(start[v], start[v + 1]):
-                i = items[k]
-                m = todo[i]
-                t = tgt_node[m]
-                first = t if laid[t] else parent[t]
-                if dk.write_lines(pos[m], t, tgt_src[m], parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, count,
-                                  fade_pow, now, first, v, slot_poses, beams, best, inlier, share, grid, bufs):
-                    done[i] = 1
+            hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
+            _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh,
+                         vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs)
         else:
             top, depth = walk.leave(vd, vh, vs, undo, marks, top, depth)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _write_items(k0, k1, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, fade_pow,
+                 now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs):
+    """The survivors ``items[k0:k1]`` of a writing round, under node v (laid in the view)."""
+    for k in range(k0, k1):
+        i = items[k]
+        m = todo[i]
+        t = tgt_node[m]
+        first = t if laid[t] else parent[t]
+        if dk.write_lines(pos[m], t, tgt_src[m], parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, count,
+                          fade_pow, now, first, v, slot_poses, beams, best, inlier, share, grid, bufs):
+            done[i] = 1
 
 
 @njit(cache=True, nogil=True)
@@ -244,6 +278,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
                          beams, best, inlier, share, bufs, cells_each)
     max_cells = len(bufs[0])
     alive = T[5]
+    in_place = tables[1][tgt_node] >= 0     # the others are fresh nodes, without a table yet
     bounds = _bounds(tgt_src, slot_poses, beams, grid, max_cells, float(reserve))
     g.compact_if_littered(tables, alive, pool, gstate, fheads)
     pool = _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds)
@@ -251,7 +286,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
     pos[:, 3] = -1
     todo = np.arange(len(tgt_node), dtype=np.int64)
     while True:
-        plan = _round_walk(T, tables[2], tgt_node, todo, cells_each, views[0].shape[0])
+        plan = _round_walk(T, tables[2], tgt_node, todo, cells_each, views[0].shape[0], in_place)
         added, done = _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos,
                                    slot_poses, beams, best, inlier, share, max_cells, plan)
         gstate[1] += added

@@ -180,39 +180,68 @@ def group_by_node(nodes, capacity):
 
 
 @njit(cache=True, nogil=True)
-def split_walk(events, work, n_chunks):
+def split_walk(events, lay, n_chunks, start, weight):
     """Cut the walk into ``n_chunks`` pieces of about equal work, for threads.
 
-    ``work[v]`` is what entering node v costs (its entries to lay, its particles to score or
-    write). Cuts fall only before an enter event, so the nodes a piece must lay first (its
-    start's ancestors, ``stacks[c, :depths[c]]`` from the root down) are never written by
-    another piece. Returns ``(bounds int64 (n_chunks + 1,), stacks int32 (n_chunks, D),
-    depths int64 (n_chunks,))``: piece c is ``events[bounds[c]:bounds[c + 1]]``.
+    Entering node v costs ``lay[v]`` (its entries to lay) plus the ``weight[k]`` of each of
+    its items ``items[start[v]:start[v + 1]]`` (``group_by_node``: particles to score or
+    survivors to write). A cut falls before an enter event, or between two items of a node
+    (a node holding many items, as the root does while no other node is laid, is shared
+    by the pieces): then both pieces lay the node and its ancestors, and each handles its
+    share of the node's items. No item writes into a node that another piece has laid (a
+    node's items write into their own tables; a node written in place holds one item).
+
+    Returns ``(bounds int64 (n_chunks + 1,), stacks int32 (n_chunks, D), depths int64
+    (n_chunks,), head int64 (n_chunks, 2), tail int64 (n_chunks,))``: piece c lays
+    ``stacks[c, :depths[c]]`` (from the root down), handles items ``head[c, 0]:head[c, 1]``
+    of its deepest stacked node (``head[c, 0]`` -1: none), then walks
+    ``events[bounds[c]:bounds[c + 1]]``, where the node its last event enters gives it its
+    items only up to ``tail[c]`` (-1: all of them).
     """
     n_ev = events.shape[0]
     total = 0.0
     for q in range(n_ev):
-        if events[q] > 0:
-            total += work[events[q] - 1]
+        v = events[q] - 1
+        if v >= 0:
+            total += lay[v]
+            for k in range(start[v], start[v + 1]):
+                total += weight[k]
     bounds = np.full(n_chunks + 1, n_ev, np.int64)
     bounds[0] = 0
     stacks = np.zeros((n_chunks, n_ev // 2 + 2), np.int32)
     depths = np.zeros(n_chunks, np.int64)
+    head = np.full((n_chunks, 2), -1, np.int64)
+    tail = np.full(n_chunks, -1, np.int64)
     stack = np.empty(n_ev // 2 + 2, np.int32)
     sp = 0
     done = 0.0
     c = 1
     for q in range(n_ev):
         v = events[q] - 1
-        if v >= 0:
-            while c < n_chunks and done >= total * c / n_chunks and q > bounds[c - 1]:
-                bounds[c] = q
+        if v < 0:
+            sp -= 1
+            continue
+        while c < n_chunks and done >= total * c / n_chunks and q > bounds[c - 1]:
+            bounds[c] = q
+            depths[c] = sp
+            stacks[c, :sp] = stack[:sp]
+            c += 1
+        stack[sp] = v
+        sp += 1
+        done += lay[v]
+        k1 = start[v + 1]
+        for k in range(start[v], k1):
+            done += weight[k]
+            # a cut after item k, when the work reaches the next share and items remain
+            while c < n_chunks and done >= total * c / n_chunks and k + 1 < k1:
+                if head[c - 1, 0] >= 0 and bounds[c - 1] == q + 1:
+                    head[c - 1, 1] = k + 1      # the piece before began inside this node too
+                else:
+                    tail[c - 1] = k + 1
+                bounds[c] = q + 1
                 depths[c] = sp
                 stacks[c, :sp] = stack[:sp]
+                head[c, 0] = k + 1
+                head[c, 1] = k1
                 c += 1
-            stack[sp] = v
-            sp += 1
-            done += work[v]
-        else:
-            sp -= 1
-    return bounds, stacks, depths
+    return bounds, stacks, depths, head, tail
