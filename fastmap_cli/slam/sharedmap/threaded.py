@@ -4,9 +4,9 @@ Each walk (``walk``) is cut into one piece per thread of about equal work
 (``walk.split_walk``; a cut may fall among one node's particles or survivors). A piece
 works on its own copy of the root's dense arrays: it first lays the ancestors of its first
 node (and the node, when the piece starts among its items), then walks its events exactly
-as the one-thread kernel does. Every particle is thus scored against the same dense view, with the same
-arithmetic, as on one thread, and every survivor writes the same values into its own
-node's table: results do not depend on the thread count (a test).
+as the one-thread kernel does. Every particle is thus scored against the same dense view,
+with the same arithmetic, as on one thread, and every survivor writes the same values into
+its own node's table: results do not depend on the thread count (a test).
 
 Writing needs room in the pool, and a table that fills up must grow, which moves pool
 memory that other threads read. So writing goes in rounds: every target's table is first
@@ -188,7 +188,8 @@ def _round_walk(T, tcnt, tgt_node, todo, cells_each, n_pieces, in_place):
         m = todo[i]
         t = sub[i]
         w = WRITE_IN_PLACE if in_place[m] else 1.0
-        if (parent[t] if t != front[i] else t) != front[i]:
+        first = t if t == front[i] else parent[t]   # where its lookups of absent cells start
+        if first != front[i]:
             w = max(w, WRITE_BELOW_UNLAID)
         weight[k] = w * cells_each
     bounds, stacks, depths, head, tail = walk.split_walk(events, lay, n_pieces, start, weight)
