@@ -95,9 +95,9 @@ def test_laser_candidates_and_two_levels_on_threads(logs, tmp_path, threaded_cal
             assert threaded_calls["evaluate"] - before["evaluate"] >= 15
 
 
-def _filter_run(job, params, threads, reserve, steps):
+def _filter_run(job, params, threads, reserve, steps, pool_slots=None):
     m = SharedMap(params.particles, job.geometry, job.model, prior_d=job.prior[0], prior_h=job.prior[1],
-                  threads=threads, reserve=reserve)
+                  threads=threads, reserve=reserve, pool_slots=pool_slots)
     pf = ParticleFilter(m, job.start, np.random.default_rng(7), job.motion, job.filter_params)
     for it in job.iterations[:steps]:
         pf.step(it)
@@ -111,8 +111,10 @@ def test_every_particles_map_is_the_same_when_tables_fill_up(logs, threaded_call
     job = load_job(logs["corridor"], params)
     one, pf1 = _filter_run(job, params, 1, 1.0, 25)
     assert threaded_calls["insert"] == 0
-    for threads, reserve in ((2, 0.02), (4, 1.0)):
-        many, pf = _filter_run(job, params, threads, reserve, 25)
+    # (2, 1.0) on a small pool: it fills while the first tables are handed out (their blocks
+    # not yet emptied) and is grown or compacted under them
+    for threads, reserve, slots in ((2, 0.02, None), (4, 1.0, None), (2, 1.0, 1 << 14)):
+        many, pf = _filter_run(job, params, threads, reserve, 25, slots)
         assert many.check() == []
         np.testing.assert_array_equal(pf.poses, pf1.poses)
         np.testing.assert_array_equal(many.node, one.node)

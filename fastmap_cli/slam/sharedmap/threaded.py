@@ -123,27 +123,55 @@ def _bounds(tgt_src, slot_poses, beams, grid, max_cells, reserve):
 def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds):
     """Make room in every target's table for the cells its survivor may write (``bounds``):
     all of them in a fresh node's, half in a node written in place (a table that fills up
-    anyway costs another round). Returns the pool (it may have grown)."""
+    anyway costs another round). A fresh node's new block is left to be emptied by the
+    piece that writes it, just before it does (then it is in that core's cache when the
+    writes come; emptied here, millions of slots, it was not): ``pending[node]`` 1.
+    Returns ``(pool (it may have grown), pending uint8 (nodes,))``."""
     # a node written in place has seen many of the cells already
     need = np.maximum(np.where(tables[1][tgt_node] >= 0, bounds // 2, bounds), 1)
-    return _make_room_all(tables, pool, gstate, fheads, alive, tgt_node, need)
+    pending = np.zeros(len(tables[1]), np.uint8)
+    return _make_room_all(tables, pool, gstate, fheads, alive, tgt_node, need, pending), pending
 
 
-def _make_room_all(tables, pool, gstate, fheads, alive, nodes, need):
+def _make_room_all(tables, pool, gstate, fheads, alive, nodes, need, pending=None):
     """Room for ``need[m]`` more entries in the table of every node ``nodes[m]`` (distinct).
     The new blocks are handed out on one thread (``grid.plan_growth``), emptied and filled
-    with the old entries on all (``_fill_grown``). Returns the pool (it may have grown)."""
+    with the old entries on all (``_fill_grown``); with ``pending``, a node that had no
+    table gets its block unemptied and ``pending[node] = 1`` (``_empty_pending``). Returns
+    the pool (it may have grown)."""
     moved = np.zeros((len(nodes), 3), np.int64)
     m = 0
     while True:
         stop = g.plan_growth(tables, pool, gstate, fheads, nodes, need, m, moved)
+        if pending is not None:
+            _defer_fresh(nodes, moved, m, stop, pending)
         _fill_grown(tables, pool[0], nodes, moved, m, stop)
         g.free_moved(pool, gstate, fheads, moved, m, stop)
         if stop == len(nodes):
             return pool
-        # the pool is full: compact or grow it for this one, then go on
+        # the pool is full: compact or grow it for this one (compaction moves the pending
+        # blocks as they are), then go on
         pool = g.reserve(tables, alive, pool, gstate, fheads, nodes[stop], need[stop])
         m = stop + 1
+
+
+@njit(cache=True, nogil=True)
+def _defer_fresh(nodes, moved, lo, hi, pending):
+    """Take the new blocks of nodes that had no table (``moved[m, 1]`` -1) out of the
+    emptying, marking them ``pending``."""
+    for m in range(lo, hi):
+        if moved[m, 2] == 1 and moved[m, 1] < 0:
+            moved[m, 2] = 0
+            pending[nodes[m]] = 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _empty_pending(toff, tcls, slots, pending, n):
+    """Empty node n's table if its block is still pending (``_first_sizes``): before the
+    walk lays it or its survivor writes (one piece does either)."""
+    if pending[n]:
+        slots[toff[n]:toff[n] + (np.int64(1) << tcls[n]), 0] = g.EMPTY
+        pending[n] = 0
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -198,10 +226,10 @@ def _round_walk(T, tcnt, tgt_node, todo, cells_each, n_pieces, in_place):
 
 @njit(cache=True, nogil=True, parallel=True)
 def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos, slot_poses, beams,
-                 best, inlier, share, max_cells, plan):
+                 best, inlier, share, max_cells, plan, pending):
     """One parallel round: the survivors ``todo`` write from ``pos`` until done or until their
-    node's table is full, piece by piece of the walk ``plan`` (``_round_walk``). Returns (new
-    entries written, int64; done uint8 per todo)."""
+    node's table is full, piece by piece of the walk ``plan`` (``_round_walk``), emptying the
+    ``pending`` tables first. Returns (new entries written, int64; done uint8 per todo)."""
     parent = T[0]
     n_pieces = views[0].shape[0]
     toff, tcls, tcnt = tables
@@ -212,14 +240,14 @@ def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tg
     for c in prange(n_pieces):
         _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added,
                      parent, toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos,
-                     slot_poses, beams, best, inlier, share, max_cells)
+                     slot_poses, beams, best, inlier, share, max_cells, pending)
     return np.sum(added[:, 1]), done
 
 
 @njit(cache=True, nogil=True)
 def _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added, parent,
                  toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
-                 beams, best, inlier, share, max_cells):
+                 beams, best, inlier, share, max_cells, pending):
     """Piece c of a writing round (one thread's share of ``_write_round``); counts its new
     entries in ``added[c, 1]``."""
     vd, vh, vs, undo, marks, top, depth = _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room,
@@ -230,27 +258,30 @@ def _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, ite
     if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
         _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent, toff,
                      tcls, tcnt, slots, fv, vd, vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
-                     beams, best, inlier, share, bufs)
+                     beams, best, inlier, share, bufs, pending)
     last = bounds[c + 1] - 1
     for q in range(bounds[c], bounds[c + 1]):
         v = events[q] - 1
         if v >= 0:
+            _empty_pending(toff, tcls, slots, pending, v)   # a fresh target is laid (it has no entries)
             top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
             hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
             _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh,
-                         vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs)
+                         vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs,
+                         pending)
         else:
             top, depth = walk.leave(vd, vh, vs, undo, marks, top, depth)
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _write_items(k0, k1, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, fade_pow,
-                 now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs):
+                 now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs, pending):
     """The survivors ``items[k0:k1]`` of a writing round, under node v (laid in the view)."""
     for k in range(k0, k1):
         i = items[k]
         m = todo[i]
         t = tgt_node[m]
+        _empty_pending(toff, tcls, slots, pending, t)   # unless the walk laid it
         first = t if laid[t] else parent[t]
         if dk.write_lines(pos[m], t, tgt_src[m], parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, count,
                           fade_pow, now, first, v, slot_poses, beams, best, inlier, share, grid, bufs):
@@ -282,14 +313,14 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
     in_place = tables[1][tgt_node] >= 0     # the others are fresh nodes, without a table yet
     bounds = _bounds(tgt_src, slot_poses, beams, grid, max_cells, float(reserve))
     g.compact_if_littered(tables, alive, pool, gstate, fheads)
-    pool = _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds)
+    pool, pending = _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds)
     pos = np.zeros((len(tgt_node), 4), np.int64)
     pos[:, 3] = -1
     todo = np.arange(len(tgt_node), dtype=np.int64)
     while True:
         plan = _round_walk(T, tables[2], tgt_node, todo, cells_each, views[0].shape[0], in_place)
         added, done = _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos,
-                                   slot_poses, beams, best, inlier, share, max_cells, plan)
+                                   slot_poses, beams, best, inlier, share, max_cells, plan, pending)
         gstate[1] += added
         todo = todo[done == 0]
         pos[todo, 3] = -1   # the next round's buffers are fresh: trace the line again
