@@ -120,15 +120,16 @@ def _bounds(tgt_src, slot_poses, beams, grid, max_cells, reserve):
     return out
 
 
-def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds):
+def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds, in_place):
     """Make room in every target's table for the cells its survivor may write (``bounds``):
     all of them in a fresh node's, half in a node written in place (a table that fills up
     anyway costs another round). A fresh node's new block is left to be emptied by the
     piece that writes it, just before it does (then it is in that core's cache when the
     writes come; emptied here, millions of slots, it was not): ``pending[node]`` 1.
-    Returns ``(pool (it may have grown), pending uint8 (nodes,))``."""
+    ``in_place`` (per target): its node has a table already. Returns ``(pool (it may have
+    grown), pending uint8 (nodes,))``."""
     # a node written in place has seen many of the cells already
-    need = np.maximum(np.where(tables[1][tgt_node] >= 0, bounds // 2, bounds), 1)
+    need = np.maximum(np.where(in_place, bounds // 2, bounds), 1)
     pending = np.zeros(len(tables[1]), np.uint8)
     return _make_room_all(tables, pool, gstate, fheads, alive, tgt_node, need, pending), pending
 
@@ -313,7 +314,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
     in_place = tables[1][tgt_node] >= 0     # the others are fresh nodes, without a table yet
     bounds = _bounds(tgt_src, slot_poses, beams, grid, max_cells, float(reserve))
     g.compact_if_littered(tables, alive, pool, gstate, fheads)
-    pool, pending = _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds)
+    pool, pending = _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds, in_place)
     pos = np.zeros((len(tgt_node), 4), np.int64)
     pos[:, 3] = -1
     todo = np.arange(len(tgt_node), dtype=np.int64)
