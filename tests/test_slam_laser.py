@@ -219,7 +219,7 @@ def test_a_no_return_line_is_free_space_and_scores_the_chance_of_passing():
 
 
 def test_prior_weight_scales_the_laser_cell_prior_only():
-    p = SlamParams()
+    p = SlamParams().with_overrides(["laser.prior_cells=0"])
     sonar = ob.model_from_params(p)
     for w in (1.0, 0.01):
         m = ob.model_from_params(p.with_overrides([f"laser.prior_weight={w}"]), laser=True)
@@ -227,6 +227,21 @@ def test_prior_weight_scales_the_laser_cell_prior_only():
         assert ob.model_from_params(p.with_overrides([f"laser.prior_weight={w}"])).tolist() == sonar.tolist()
     with pytest.raises(UserError, match="laser.prior_weight"):
         p.with_overrides(["laser.prior_weight=0"])
+
+
+def test_the_default_laser_cell_prior_is_dp_slams_in_cells_of_the_run():
+    """lowMap.c: unseen cells stop a beam once per 8 m, with the strength of 4 cells' length
+    seen; the cells are the run's (--resolution), and sonar / IR keep model.tweak_d / tweak_h."""
+    for res in (0.05, 0.1):
+        p = SlamParams(resolution=res)
+        m = ob.model_from_params(p, laser=True)
+        assert m[ob.M_TWEAK_D] == pytest.approx(4 * res) and m[ob.M_TWEAK_H] == pytest.approx(4 * res / 8.0)
+        assert ob.model_from_params(p)[ob.M_TWEAK_D] == pytest.approx(p.model.tweak_d)
+    m = ob.model_from_params(SlamParams().with_overrides(["laser.prior_cells=2", "laser.prior_stop_distance=4"]),
+                             laser=True)
+    assert m[ob.M_TWEAK_D] == pytest.approx(0.1) and m[ob.M_TWEAK_H] == pytest.approx(0.025)
+    with pytest.raises(UserError, match="laser.prior_stop_distance"):
+        SlamParams().with_overrides(["laser.prior_stop_distance=0"])
 
 
 def test_a_light_prior_makes_a_mapped_wall_opaque():

@@ -25,7 +25,7 @@ from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 EXCERPT = Path(__file__).parent / "data" / "loop5_excerpt.log"
 # the flat filter on every 2nd beam (laser.beam_step's default before issue 13's speed-up)
 FLAT_LASER = ("laser.candidates=1", "laser.resample=ess", "odometry.model=rtr", "laser.beam_step=2",
-              "laser.prior_weight=1")
+              "laser.prior_cells=0", "laser.prior_weight=1")
 
 
 def digest(result: Path) -> str:
@@ -182,9 +182,11 @@ def test_two_levels_give_a_whole_trajectory_and_a_map(logs, tmp_path):
 
 
 def test_two_levels_without_replay_give_the_results_of_before(logs, tmp_path):
-    """hierarchy.replay=0: each segment's map starts empty, as before the replay existed."""
+    """hierarchy.replay=0: each segment's map starts empty, as before the replay existed (and
+    laser.prior_cells=0: the laser cell prior of then)."""
     p = SlamParams(particles=5, seed=2, resolution=0.1).with_overrides(
-        ["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3", "hierarchy.replay=0"])
+        ["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3", "hierarchy.replay=0",
+         "laser.prior_cells=0"])
     run_slam(logs["excerpt"], p, tmp_path / "two")
     assert digest(tmp_path / "two" / "result.mcap") == "52b510845e8c4ebfcc0296b753ac4d18d4b47dea8f3bd3124bfc51e39ca619c1"
     run_slam(logs["excerpt"], p.with_overrides(["hierarchy.replay=0.5"]), tmp_path / "replay")

@@ -202,8 +202,8 @@ def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> d
         "odometry_scan_consistency": laser_scores(job, params, odom, loop=False)["scan_consistency"],
         "scan_consistency_definition": ("fraction of used beam endpoints within one cell of an occupied cell "
                                         "(occupancy > map.occupied_threshold) of the map that one noise-free "
-                                        "particle writes from all scans at the trajectory's poses (cell prior at "
-                                        "full weight, laser.prior_weight 1, whatever the filter used)"),
+                                        "particle writes from all scans at the trajectory's poses (cell prior "
+                                        "model.tweak_d / tweak_h at full weight, whatever the filter used)"),
         "final_odometry_offset_m": float(np.hypot(*(lineage[-1, :2] - odom[-1, :2]))),
     })
     out["loop"] = scores["loop"]
@@ -213,12 +213,12 @@ def _laser_metrics(job, params, head, rows, seconds, lineage, dpmap, jit_s) -> d
 def laser_scores(job, params: SlamParams, poses: np.ndarray, loop: bool = True) -> dict:
     """Scan consistency, the map it is scored on (``map``, occupancy (ny, nx)) and (``loop``)
     loop closure of a laser job's trajectory ``poses`` (K, 3), robot centre, m / rad, one pose
-    per scan. The scores' map keeps the cell prior at
-    full weight whatever ``laser.prior_weight`` the filter ran with, so that a trajectory has
+    per scan. The scores' map keeps the cell prior (``model.tweak_d``, ``tweak_h``) at full
+    weight whatever laser cell prior the filter ran with, so that a trajectory has
     one score, whichever filter (or program) made it; for the same reason it uses the same
     beams of every scan (``rotate_beams`` off)."""
     log, geo = job.data, job.geometry
-    mp = params.with_overrides(["laser.prior_weight=1", "laser.rotate_beams=false"])
+    mp = params.with_overrides(["laser.prior_cells=0", "laser.prior_weight=1", "laser.rotate_beams=false"])
     max_range = laser.no_return_threshold(log.max_range, mp.laser)
     used = laser.used_beams(log.ranges, max_range, mp.laser)
     beams = [laser.scan_rows(log.ranges[k], log.angles, log.mount, max_range, mp.laser, scan=k)

@@ -202,9 +202,12 @@ class LaserParams:
                                       # 8.18 m laser), scored by the chance of passing; 0: not used
     rotate_beams: bool = False        # scan k uses the beams from k mod beam_step: over beam_step scans the map
                                       # gets every beam direction (fixed ones leave dotted walls)
-    prior_weight: float = 0.01        # the cells' prior (model.tweak_d, tweak_h) counts this much on laser
-                                      # logs: unknown cells keep rho = tweak_d / tweak_h, but a cell's own stops
-                                      # and distance decide it (DP-SLAM: 4 cells of distance); 1: as sonar / IR
+    prior_cells: float = 4.0          # > 0: a laser cell's prior is DP-SLAM's: as if this many cells' length had
+    prior_stop_distance: float = 8.0  # been seen with one stop per prior_stop_distance m (lowMap.c L_PRIOR_DIST,
+                                      # L_PRIOR); 0: model.tweak_d / tweak_h weighted by prior_weight
+    prior_weight: float = 0.01        # (prior_cells 0) the cells' prior (model.tweak_d, tweak_h) counts this much
+                                      # on laser logs: unknown cells keep rho = tweak_d / tweak_h, but a cell's own
+                                      # stops and distance decide it; 1: as sonar / IR
 
 
 @dataclass
@@ -352,7 +355,9 @@ class SlamParams:
             raise UserError("--set", f"model.readings: must be 'latest' or 'all' (got {self.model.readings!r})")
         checks = {
             "model.tweak_d": self.model.tweak_d > 0, "model.tweak_h": self.model.tweak_h > 0,
-            "laser.prior_weight": self.laser.prior_weight > 0, "hierarchy.replay": self.hierarchy.replay <= 1,
+            "laser.prior_weight": self.laser.prior_weight > 0,
+            "laser.prior_stop_distance": self.laser.prior_stop_distance > 0,
+            "hierarchy.replay": self.hierarchy.replay <= 1,
             "model.k_sigma": self.model.k_sigma > 0, "sonar.fan_lines": 1 <= self.sonar.fan_lines <= 64,
             "map.fade": 0 < self.map.fade <= 1,
             "motion.stall_probability": self.motion.stall_probability <= 1,

@@ -106,16 +106,29 @@ def model_from_params(params, laser: bool = False) -> np.ndarray:
     with candidates (``laser.candidates`` > 1) scores in ``laser.cull_passes`` passes and
     culls at ``laser.cull`` (tempered, so ``laser.cull / laser.likelihood_power`` in log
     likelihood); the flat filter never culls (its particles carry their weights on). A laser
-    log's cell prior (``model.tweak_d``, ``tweak_h``) is weighted by ``laser.prior_weight``."""
+    log's cell prior is ``laser_cell_prior``."""
     m = params.model
     if laser:
         lp = params.laser
         cands = lp.candidates > 1
-        w = lp.prior_weight
-        return model_vector(m.tweak_d * w, m.tweak_h * w, m.k_sigma, m.tau_max, m.robust_update, False,
+        tweak_d, tweak_h = laser_cell_prior(params)
+        return model_vector(tweak_d, tweak_h, m.k_sigma, m.tau_max, m.robust_update, False,
                             passes=lp.cull_passes if cands else 1, cull=lp.cull / lp.likelihood_power if cands else 0.0,
                             quick_window=lp.cull_window)
     return model_vector(m.tweak_d, m.tweak_h, m.k_sigma, m.tau_max, m.robust_update, params.sonar.share_stops)
+
+
+def laser_cell_prior(params) -> tuple[float, float]:
+    """(tweak_d m, tweak_h stops) of a laser log's cells: with ``laser.prior_cells`` > 0,
+    DP-SLAM's (lowMap.c L_PRIOR, L_PRIOR_DIST): as if that many cells' length had been seen
+    at one stop per ``laser.prior_stop_distance`` m, so an unseen cell stops a beam once in
+    8 m and a cell's first stops decide it only gradually; 0: ``model.tweak_d``, ``tweak_h``
+    weighted by ``laser.prior_weight``."""
+    lp, m = params.laser, params.model
+    if lp.prior_cells > 0:
+        d = lp.prior_cells * params.resolution
+        return d, d / lp.prior_stop_distance
+    return m.tweak_d * lp.prior_weight, m.tweak_h * lp.prior_weight
 
 
 @njit(cache=True, nogil=True, inline="always")
