@@ -50,7 +50,7 @@ UNITS: dict[str, str] = {
     "odometry.cdt_t_sigma_t": "rad per rad", "odometry.drift_distance_sigma": "fraction",
     "odometry.drift_turn_sigma": "fraction", "odometry.spin_translation_sigma": "m per step",
     "odometry.spin_rotation_sigma": "rad per step", "odometry.spin_t_per_t": "rad per rad (0: cdt_t_per_t)",
-    "hierarchy.segment": "iterations (0: one level)", "hierarchy.particles": "particles",
+    "hierarchy.segment": "iterations (0: one level; -1: 40 on laser logs, else 0)", "hierarchy.particles": "particles",
     "hierarchy.candidates": "poses per particle", "hierarchy.likelihood_power": "exponent",
     "hierarchy.beam_step": "readings", "hierarchy.sigma_xy": "m per segment",
     "hierarchy.sigma_theta": "rad per segment", "hierarchy.replay": "share of a segment",

@@ -28,6 +28,11 @@ FLAT_LASER = ("laser.candidates=1", "laser.resample=ess", "odometry.model=rtr", 
               "laser.prior_cells=0", "laser.prior_weight=1")
 
 
+# the laser cell prior and the high level's defaults before DP-SLAM's (laser.prior_cells, hierarchy.*)
+OLD_HIGH_LEVEL = ("laser.prior_cells=0", "hierarchy.likelihood_power=0.05", "hierarchy.beam_step=3",
+                  "hierarchy.sigma_xy=0.03", "hierarchy.sigma_theta=0.01", "hierarchy.laser_sigma=0")
+
+
 def digest(result: Path) -> str:
     h = hashlib.sha256()
     with open(result, "rb") as f:
@@ -165,10 +170,12 @@ robot:
 
 
 def test_hierarchy_with_one_segment_is_the_flat_filter(logs, tmp_path):
-    p = SlamParams(particles=5, seed=2, resolution=0.1)
+    p = SlamParams(particles=5, seed=2, resolution=0.1).with_overrides(["hierarchy.segment=0"])
     run_slam(logs["excerpt"], p, tmp_path / "flat")
     run_slam(logs["excerpt"], p.with_overrides(["hierarchy.segment=1000"]), tmp_path / "one")
+    run_slam(logs["excerpt"], p.with_overrides(["hierarchy.segment=-1"]), tmp_path / "auto")   # 40 > 20 scans
     assert digest(tmp_path / "flat" / "result.mcap") == digest(tmp_path / "one" / "result.mcap")
+    assert digest(tmp_path / "flat" / "result.mcap") == digest(tmp_path / "auto" / "result.mcap")
 
 
 def test_two_levels_give_a_whole_trajectory_and_a_map(logs, tmp_path):
@@ -182,11 +189,11 @@ def test_two_levels_give_a_whole_trajectory_and_a_map(logs, tmp_path):
 
 
 def test_two_levels_without_replay_give_the_results_of_before(logs, tmp_path):
-    """hierarchy.replay=0: each segment's map starts empty, as before the replay existed (and
-    laser.prior_cells=0: the laser cell prior of then)."""
+    """hierarchy.replay=0: each segment's map starts empty, as before the replay existed (with
+    the laser cell prior and the high level's settings of then: OLD_HIGH_LEVEL)."""
     p = SlamParams(particles=5, seed=2, resolution=0.1).with_overrides(
         ["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3", "hierarchy.replay=0",
-         "laser.prior_cells=0"])
+         *OLD_HIGH_LEVEL])
     run_slam(logs["excerpt"], p, tmp_path / "two")
     assert digest(tmp_path / "two" / "result.mcap") == "52b510845e8c4ebfcc0296b753ac4d18d4b47dea8f3bd3124bfc51e39ca619c1"
     run_slam(logs["excerpt"], p.with_overrides(["hierarchy.replay=0.5"]), tmp_path / "replay")
@@ -241,3 +248,15 @@ def test_high_level_sigma_replaces_the_segment_readings_noise(logs):
     assert np.all(broad.beams[:, ob.B_SIGMA] == 0.41)
     assert np.array_equal(np.delete(broad.beams, ob.B_SIGMA, axis=1), np.delete(same.beams, ob.B_SIGMA, axis=1))
     assert not np.any(same.beams[:, ob.B_SIGMA] == 0.41)
+
+
+def test_the_default_segment_is_two_levels_on_laser_logs_only():
+    from fastmap_cli.errors import UserError
+
+    p = SlamParams()
+    assert p.segment_for("laser") == 40 and p.segment_for("omni") == 0
+    q = p.with_overrides(["hierarchy.segment=0"])
+    assert q.segment_for("laser") == 0 and q.segment_for("omni") == 0
+    assert p.with_overrides(["hierarchy.segment=12"]).segment_for("omni") == 12
+    with pytest.raises(UserError, match="hierarchy.segment"):
+        p.with_overrides(["hierarchy.segment=-2"])

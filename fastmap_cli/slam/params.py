@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from fastmap_cli.errors import UserError
 from fastmap_cli.overrides import apply_overrides
 
+LASER_SEGMENT = 40   # hierarchy.segment -1 on laser logs: DP-SLAM's LOW_DURATION
 SIGNED = re.compile(r"odometry\.cdt_[cdt]_per_[dt]$")   # drift terms may be negative
 
 
@@ -254,6 +255,8 @@ class HierarchyParams:
     """DP-SLAM 2.0's two levels (``filters.hierarchy``); ``segment`` 0 (or longer than the log): one level.
 
     ``segment``: low-level iterations per high-level step (DP-SLAM's LOW_DURATION is 40);
+    -1 (the default): 40 on laser logs, one level on robot and simulator logs (sonar / IR:
+    the two levels were not found to help there);
     ``particles`` / ``candidates``: the high level's; ``likelihood_power``: its tempering (a
     step scores a whole segment's readings); ``beam_step``: every k-th reading of the segment
     is scored at the high level; ``sigma_xy`` (m), ``sigma_theta`` (rad): the random rigid
@@ -261,14 +264,15 @@ class HierarchyParams:
     last segment's readings written into a new segment's low-level map first.
     """
 
-    segment: int = 0
+    segment: int = -1
     particles: int = 50
     candidates: int = 10
-    likelihood_power: float = 0.05
-    beam_step: int = 3
-    sigma_xy: float = 0.03
-    sigma_theta: float = 0.01
-    laser_sigma: float = 0.0  # m: > 0 replaces the range noise of the readings the high level scores
+    # DP-SLAM's high level (high.c): untempered, every reading, its motion noise and broad range noise
+    likelihood_power: float = 1.0
+    beam_step: int = 1
+    sigma_xy: float = 0.023
+    sigma_theta: float = 0.025
+    laser_sigma: float = 0.41  # m: > 0 replaces the range noise of the readings the high level scores
     replay: float = 0.5       # share of the last segment's readings a new segment's map starts with
                               # (at the high level's best path, as DP-SLAM's LowSlam); 0: an empty map
 
@@ -318,6 +322,11 @@ class SlamParams:
         out.validate()
         return out
 
+    def segment_for(self, kind: str) -> int:
+        """``hierarchy.segment`` for a job of ``kind`` ("laser" or "omni"): -1 resolved (40 on laser logs)."""
+        seg = self.hierarchy.segment
+        return seg if seg >= 0 else (LASER_SEGMENT if kind == "laser" else 0)
+
     def validate(self) -> None:
         if not isinstance(self.particles, int) or self.particles < 1:
             raise UserError("--particles", f"must be an integer >= 1 (got {self.particles})")
@@ -334,10 +343,10 @@ class SlamParams:
                     continue
                 if not math.isfinite(v):
                     raise UserError("--set", f"{key}: must be finite (got {v})")
-                if v < 0 and not SIGNED.match(key):
+                if v < 0 and not SIGNED.match(key) and key != "hierarchy.segment":
                     raise UserError("--set", f"{key}: must be >= 0 (got {v})")
         h = self.hierarchy
-        for key, v, lo in (("segment", h.segment, 0), ("particles", h.particles, 1), ("candidates", h.candidates, 1),
+        for key, v, lo in (("segment", h.segment, -1), ("particles", h.particles, 1), ("candidates", h.candidates, 1),
                            ("beam_step", h.beam_step, 1)):
             if not isinstance(v, int) or v < lo:
                 raise UserError("--set", f"hierarchy.{key}: must be an integer >= {lo} (got {v})")

@@ -7,6 +7,7 @@ grid, prior, motion model) -> map and filter -> the loop -> outputs (``outputs``
 
 from __future__ import annotations
 
+import dataclasses
 import gc
 import itertools
 import time
@@ -50,7 +51,7 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
     jit_s = warm_up(threads)
     settle_memory()
     loop = Loop(job, params, progress, warn, threads)
-    seg = params.hierarchy.segment
+    seg = params.segment_for(job.kind)
     two_level = 0 < seg < len(job.iterations)
     with outputs.ResultWriter(outdir, job, params) as out:
         if two_level:
@@ -109,7 +110,7 @@ def run_two_level(job, params: SlamParams, loop: Loop, out):
     """DP-SLAM 2.0 (``filters.hierarchy``): each segment mapped by a fresh low-level filter
     from the high level's best pose, then one high-level step over the segment's paths.
     Returns (the high-level filter, its map, lineage_of(j) -> (K, 3) poses at every iteration)."""
-    hp = params.hierarchy
+    hp = dataclasses.replace(params.hierarchy, segment=params.segment_for(job.kind))
     high_map = new_map(job, hp.particles, params, loop.threads)
     high_fp = FilterParams(likelihood_power=hp.likelihood_power, candidates=hp.candidates, resample="distinct")
     high = ParticleFilter(high_map, job.start, np.random.default_rng(params.seed + 2), None, high_fp, keep_slots=True)
