@@ -176,10 +176,12 @@ class LaserParams:
     best so far culled after each pass: 12 s of CPU per run instead of 26-32 s, scan
     consistency 0.979-0.981 (was 0.977-0.983), loop closure score 0.26-0.41 (was 0-0.46).
 
-    ``prior_weight`` (issue 13): with the sonar / IR prior at full weight, a laser wall cell
-    stays half transparent and the scans' likelihood prefers poses behind the true one (on
-    the original DP-SLAM's loop5 trajectory, by 6 cm per scan on average, 12 cm in the long
-    corridors): the estimate fell 0.7 m behind over 5 m. At 0.01 the lag is 2 cm per scan.
+    ``prior_cells`` / ``prior_stop_distance`` (issue 13): DP-SLAM's cell prior. An unseen cell
+    that stops a beam once per 0.9 m (sonar / IR's) pulls each scan onto the sector the earlier
+    scans carved; at once per 8 m loop5 at 50 particles closes on 8 of seeds 1-20 with one
+    level (was 0), 13 with two. ``prior_weight`` (with ``prior_cells`` 0): the sonar / IR prior,
+    scaled; at full weight a laser wall cell stays half transparent and the scans' likelihood
+    prefers poses behind the true one (6 cm per scan on loop5); at 0.01, 2 cm.
     """
 
     beam_step: int = 3
