@@ -182,7 +182,7 @@ def test_two_levels_give_a_whole_trajectory_and_a_map(logs, tmp_path):
     p = SlamParams(particles=5, seed=2, resolution=0.1).with_overrides(
         ["hierarchy.segment=6", "hierarchy.particles=4", "hierarchy.candidates=3"])
     m = run_slam(logs["excerpt"], p, tmp_path / "two")
-    assert m["iterations"] == 20 and m["scan_consistency"] > 0.9, m
+    assert m["iterations"] == 20 and m["scan_consistency"] > 0.9 and m["segment"] == 6, m
     with open(tmp_path / "two" / "result.mcap", "rb") as f:
         topics = [c.topic for _, c, _ in make_reader(f).iter_messages()]
     assert topics.count("/slam/pose") == 20 and "/slam/map" in topics

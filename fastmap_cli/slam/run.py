@@ -68,6 +68,7 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
     result = outputs.metrics(job, params, log_path, out.rows, seconds, np.asarray(online), lineage, best_occ,
                              dpmap, jit_s)
     result.update(guard.report())
+    result["segment"] = seg if two_level else 0   # hierarchy.segment as run (0: one level)
     if params.output.png:
         outputs.write_png(outdir / "map.png", job, best_occ, lineage, params)
     outputs.write_json(outdir / "metrics.json", result)
