@@ -188,6 +188,7 @@ def run_online(source, log_path, params: SlamParams, outdir, *, lag_from: str = 
     result = outputs.metrics(final, params, log_path, out.rows, loop.seconds, np.asarray(loop.online), lineage,
                              best_occ, dpmap, jit_s)
     result.update(loop.guard.report())
+    result["segment"] = 0   # one level: the two-level filter runs offline only
     result["online"] = stats.summary(builder.late_readings)
     if params.output.png:
         outputs.write_png(outdir / "map.png", final, best_occ, lineage, params)
