@@ -123,29 +123,32 @@ def _bounds(tgt_src, slot_poses, beams, grid, max_cells, reserve):
 def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds, in_place):
     """Make room in every target's table for the cells its survivor may write (``bounds``):
     all of them in a fresh node's, half in a node written in place (a table that fills up
-    anyway costs another round). A fresh node's new block is left to be emptied by the
-    piece that writes it, just before it does (then it is in that core's cache when the
-    writes come; emptied here, millions of slots, it was not): ``pending[node]`` 1.
-    ``in_place`` (per target): its node has a table already. Returns ``(pool (it may have
-    grown), pending uint8 (nodes,))``."""
+    anyway costs another round). A new block is left to the piece that writes the node, just
+    before it does (then it is in that core's cache when the writes come; done here, millions
+    of slots, it was not): a fresh node's to be emptied (``pending[node, 0]`` 1), a grown
+    table's to be emptied and given the old block's entries (2; the old block and class in
+    ``pending[node, 1:]``, freed after the first round: ``free_grown``). ``in_place`` (per
+    target): its node has a table already. Returns ``(pool (it may have grown), pending
+    int64 (nodes, 3))``."""
     # a node written in place has seen many of the cells already
     need = np.maximum(np.where(in_place, bounds // 2, bounds), 1)
-    pending = np.zeros(len(tables[1]), np.uint8)
+    pending = np.zeros((len(tables[1]), 3), np.int64)
     return _make_room_all(tables, pool, gstate, fheads, alive, tgt_node, need, pending), pending
 
 
 def _make_room_all(tables, pool, gstate, fheads, alive, nodes, need, pending=None):
     """Room for ``need[m]`` more entries in the table of every node ``nodes[m]`` (distinct).
     The new blocks are handed out on one thread (``grid.plan_growth``), emptied and filled
-    with the old entries on all (``_fill_grown``); with ``pending``, a node that had no
-    table gets its block unemptied and ``pending[node] = 1`` (``_empty_pending``). Returns
+    with the old entries on all (``_fill_grown``); with ``pending``, the new blocks are left
+    to the writing pieces (``_defer_fresh``, ``_empty_pending``): a fresh node's always, a
+    grown table's when no compaction can follow (the pool had room for every node). Returns
     the pool (it may have grown)."""
     moved = np.zeros((len(nodes), 3), np.int64)
     m = 0
     while True:
         stop = g.plan_growth(tables, pool, gstate, fheads, nodes, need, m, moved)
         if pending is not None:
-            _defer_fresh(nodes, moved, m, stop, pending)
+            _defer_fresh(nodes, moved, m, stop, pending, stop == len(nodes))
         _fill_grown(tables, pool[0], nodes, moved, m, stop)
         g.free_moved(pool, gstate, fheads, moved, m, stop)
         if stop == len(nodes):
@@ -157,22 +160,48 @@ def _make_room_all(tables, pool, gstate, fheads, alive, nodes, need, pending=Non
 
 
 @njit(cache=True, nogil=True)
-def _defer_fresh(nodes, moved, lo, hi, pending):
+def _defer_fresh(nodes, moved, lo, hi, pending, grown_too):
     """Take the new blocks of nodes that had no table (``moved[m, 1]`` -1) out of the
-    emptying, marking them ``pending``."""
+    emptying, marking them ``pending`` (flag 1); with ``grown_too`` (no compaction can come
+    before the writing) also the grown tables' (flag 2, and their old block and class: the
+    old block stays allocated until ``free_grown``)."""
     for m in range(lo, hi):
-        if moved[m, 2] == 1 and moved[m, 1] < 0:
+        if moved[m, 2] != 1:
+            continue
+        if moved[m, 1] < 0:
             moved[m, 2] = 0
-            pending[nodes[m]] = 1
+            pending[nodes[m], 0] = 1
+        elif grown_too:
+            moved[m, 2] = 2
+            pending[nodes[m], 0] = 2
+            pending[nodes[m], 1] = moved[m, 0]
+            pending[nodes[m], 2] = moved[m, 1]
+
+
+@njit(cache=True, nogil=True)
+def free_grown(tables, pool, gstate, fheads, pending):
+    """Free the old blocks of the grown tables ``_defer_fresh`` left pending (flag 2), once
+    the writing has moved their entries (their flag is then 0, the old block still noted)."""
+    for n in range(pending.shape[0]):
+        if pending[n, 0] == 2:   # not reached by the writing (none is expected): move its entries here
+            g.fill_grown(tables, pool[0], n, pending[n, 1], pending[n, 2])
+        if pending[n, 0] >= 2:
+            g.free_block(pool, fheads, pending[n, 1], pending[n, 2], gstate)
+            pending[n, 0] = 0
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _empty_pending(toff, tcls, slots, pending, n):
-    """Empty node n's table if its block is still pending (``_first_sizes``): before the
-    walk lays it or its survivor writes (one piece does either)."""
-    if pending[n]:
+def _empty_pending(toff, tcls, tcnt, slots, pending, n):
+    """Make node n's table ready if it is still pending (``_first_sizes``): empty a fresh
+    one, or empty a grown one's new block and move its old entries in; before the walk lays
+    it or its survivor writes (one piece does either)."""
+    flag = pending[n, 0]
+    if flag == 1:
         slots[toff[n]:toff[n] + (np.int64(1) << tcls[n]), 0] = g.EMPTY
-        pending[n] = 0
+        pending[n, 0] = 0
+    elif flag == 2:
+        g.fill_grown((toff, tcls, tcnt), slots, n, pending[n, 1], pending[n, 2])
+        pending[n, 0] = 3   # moved: its old block is freed after the round (free_grown)
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -264,7 +293,7 @@ def _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, ite
     for q in range(bounds[c], bounds[c + 1]):
         v = events[q] - 1
         if v >= 0:
-            _empty_pending(toff, tcls, slots, pending, v)   # a fresh target is laid (it has no entries)
+            _empty_pending(toff, tcls, tcnt, slots, pending, v)   # a fresh target is laid (it has no entries)
             top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
             hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
             _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh,
@@ -282,7 +311,7 @@ def _write_items(k0, k1, v, items, laid, todo, done, count, parent, toff, tcls, 
         i = items[k]
         m = todo[i]
         t = tgt_node[m]
-        _empty_pending(toff, tcls, slots, pending, t)   # unless the walk laid it
+        _empty_pending(toff, tcls, tcnt, slots, pending, t)   # unless the walk laid it
         first = t if laid[t] else parent[t]
         if dk.write_lines(pos[m], t, tgt_src[m], parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, count,
                           fade_pow, now, first, v, slot_poses, beams, best, inlier, share, grid, bufs):
@@ -323,6 +352,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
         added, done = _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos,
                                    slot_poses, beams, best, inlier, share, max_cells, plan, pending)
         gstate[1] += added
+        free_grown(tables, pool, gstate, fheads, pending)   # every target was made ready in the first round
         todo = todo[done == 0]
         pos[todo, 3] = -1   # the next round's buffers are fresh: trace the line again
         # called when nothing is left too, so that the warm-up compiles it
