@@ -217,7 +217,10 @@ def _fill_grown(tables, slots, nodes, moved, lo, hi):
 # cells already (1.8), one whose node lies below unlaid ancestors probes them for each new
 # cell (2.0-2.2), and laying an entry costs 0.15 of a cell one survivor writes (with these
 # the two pieces' cycles came within 2-12 % of each other, with the walk's LAY_COST 20-80 %).
-WRITE_IN_PLACE = 1.8
+# In place 2.4 since a grown table is filled by its writer (``_empty_pending``): A B A B,
+# 2 threads against 1, 1.87 / 1.85x against 1.81 / 1.81x with 1.8 at 1,000 particles,
+# 1.88 / 1.91x against 1.88 / 1.80x at 10,000.
+WRITE_IN_PLACE = 2.4
 WRITE_BELOW_UNLAID = 2.0
 WRITE_LAY = 0.15
 
