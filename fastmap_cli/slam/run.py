@@ -7,7 +7,6 @@ grid, prior, motion model) -> map and filter -> the loop -> outputs (``outputs``
 
 from __future__ import annotations
 
-import dataclasses
 import gc
 import itertools
 import time
@@ -55,7 +54,7 @@ def run_slam(log_path, params: SlamParams, outdir, progress: Callable[[int, int,
     two_level = 0 < seg < len(job.iterations)
     with outputs.ResultWriter(outdir, job, params) as out:
         if two_level:
-            pf, dpmap, lineage_of = run_two_level(job, params, loop, out)
+            pf, dpmap, lineage_of = run_two_level(job, params, loop, out, seg)
         else:
             dpmap = new_map(job, params.particles, params, threads)
             pf = ParticleFilter(dpmap, job.start, loop.rng, job.motion, job.filter_params)
@@ -107,17 +106,18 @@ class Loop:
                 self.progress(k + 1, self.n_iter, float(np.mean(self.seconds)))
 
 
-def run_two_level(job, params: SlamParams, loop: Loop, out):
+def run_two_level(job, params: SlamParams, loop: Loop, out, segment: int):
     """DP-SLAM 2.0 (``filters.hierarchy``): each segment mapped by a fresh low-level filter
-    from the high level's best pose, then one high-level step over the segment's paths.
+    from the high level's best pose, then one high-level step over the segment's paths;
+    ``segment``: low-level iterations per segment (``SlamParams.segment_for``).
     Returns (the high-level filter, its map, lineage_of(j) -> (K, 3) poses at every iteration)."""
-    hp = dataclasses.replace(params.hierarchy, segment=params.segment_for(job.kind))
+    hp = params.hierarchy
     high_map = new_map(job, hp.particles, params, loop.threads)
     high_fp = FilterParams(likelihood_power=hp.likelihood_power, candidates=hp.candidates, resample="distinct")
     high = ParticleFilter(high_map, job.start, np.random.default_rng(params.seed + 2), None, high_fp, keep_slots=True)
     ends: list[int] = []
-    for s0 in range(0, len(job.iterations), hp.segment):
-        its = job.iterations[s0:s0 + hp.segment]
+    for s0 in range(0, len(job.iterations), segment):
+        its = job.iterations[s0:s0 + segment]
         best = high.best_index()
         start = high.poses[best].copy()
         low_map = new_map(job, params.particles, params, loop.threads)

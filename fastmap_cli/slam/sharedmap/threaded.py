@@ -125,9 +125,9 @@ def _first_sizes(tables, pool, gstate, fheads, alive, tgt_node, bounds, in_place
     all of them in a fresh node's, half in a node written in place (a table that fills up
     anyway costs another round). A new block is left to the piece that writes the node, just
     before it does (then it is in that core's cache when the writes come; done here, millions
-    of slots, it was not): a fresh node's to be emptied (``pending[node, 0]`` 1), a grown
-    table's to be emptied and given the old block's entries (2; the old block and class in
-    ``pending[node, 1:]``, freed after the first round: ``free_grown``). ``in_place`` (per
+    of slots, it was not): ``pending[node]`` = (1, old block, old class), a fresh node's
+    block to be emptied (old class -1), a grown table's to be emptied and given the old
+    block's entries, the old block freed after the first round (``free_grown``). ``in_place`` (per
     target): its node has a table already. Returns ``(pool (it may have grown), pending
     int64 (nodes, 3))``."""
     # a node written in place has seen many of the cells already
@@ -162,46 +162,40 @@ def _make_room_all(tables, pool, gstate, fheads, alive, nodes, need, pending=Non
 @njit(cache=True, nogil=True)
 def _defer_fresh(nodes, moved, lo, hi, pending, grown_too):
     """Take the new blocks of nodes that had no table (``moved[m, 1]`` -1) out of the
-    emptying, marking them ``pending`` (flag 1); with ``grown_too`` (no compaction can come
-    before the writing) also the grown tables' (flag 2, and their old block and class: the
-    old block stays allocated until ``free_grown``)."""
+    emptying and filling, and with ``grown_too`` (no compaction can come before the writing)
+    the grown tables' as well: ``pending[node]`` = (1, old block, old class), the old block
+    of a grown table staying allocated until ``free_grown``."""
     for m in range(lo, hi):
-        if moved[m, 2] != 1:
+        if moved[m, 2] != 1 or not (moved[m, 1] < 0 or grown_too):
             continue
-        if moved[m, 1] < 0:
-            moved[m, 2] = 0
-            pending[nodes[m], 0] = 1
-        elif grown_too:
-            moved[m, 2] = 2
-            pending[nodes[m], 0] = 2
-            pending[nodes[m], 1] = moved[m, 0]
-            pending[nodes[m], 2] = moved[m, 1]
+        pending[nodes[m], 0] = 1
+        pending[nodes[m], 1] = moved[m, 0]
+        pending[nodes[m], 2] = moved[m, 1]
+        moved[m, 2] = 0
 
 
 @njit(cache=True, nogil=True)
 def free_grown(tables, pool, gstate, fheads, pending):
-    """Free the old blocks of the grown tables ``_defer_fresh`` left pending (flag 2), once
-    the writing has moved their entries (their flag is then 0, the old block still noted)."""
+    """Free the old blocks of the grown tables the writing has filled (``pending`` flag 2).
+    A block still pending (none is expected: every target is reached in the first round) is
+    made ready here first."""
     for n in range(pending.shape[0]):
-        if pending[n, 0] == 2:   # not reached by the writing (none is expected): move its entries here
-            g.fill_grown(tables, pool[0], n, pending[n, 1], pending[n, 2])
-        if pending[n, 0] >= 2:
+        if pending[n, 0] == 1:
+            _empty_pending(tables[0], tables[1], tables[2], pool[0], pending, n)
+        if pending[n, 0] == 2:
             g.free_block(pool, fheads, pending[n, 1], pending[n, 2], gstate)
             pending[n, 0] = 0
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _empty_pending(toff, tcls, tcnt, slots, pending, n):
-    """Make node n's table ready if it is still pending (``_first_sizes``): empty a fresh
-    one, or empty a grown one's new block and move its old entries in; before the walk lays
-    it or its survivor writes (one piece does either)."""
-    flag = pending[n, 0]
-    if flag == 1:
-        slots[toff[n]:toff[n] + (np.int64(1) << tcls[n]), 0] = g.EMPTY
-        pending[n, 0] = 0
-    elif flag == 2:
+    """Make node n's table ready if its block is still pending (``_first_sizes``): empty it
+    and, for a grown table, move the old block's entries in (``grid.fill_grown``); before the
+    walk lays it or its survivor writes (one piece does either). A grown table's flag becomes
+    2: its old block is freed after the round (``free_grown``)."""
+    if pending[n, 0] == 1:
         g.fill_grown((toff, tcls, tcnt), slots, n, pending[n, 1], pending[n, 2])
-        pending[n, 0] = 3   # moved: its old block is freed after the round (free_grown)
+        pending[n, 0] = 2 if pending[n, 2] >= 0 else 0
 
 
 @njit(cache=True, nogil=True, parallel=True)
