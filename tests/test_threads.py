@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from numba import njit, prange
 
 from fastmap_cli.cores import threads_per_job
 from fastmap_cli.errors import UserError
@@ -14,6 +15,7 @@ from fastmap_cli.slam.inputs import load_job
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.run import run_slam
 from fastmap_cli.slam.sharedmap import dpmap, threaded
+from fastmap_cli.slam.sharedmap.atomic_counter import fetch_add
 from fastmap_cli.slam.sharedmap.dpmap import SharedMap
 from tests.cli_runner import run_cli
 from tests.test_slam_mechanisms import CORRIDOR_30, assert_pinned, digest, pinned_logs
@@ -123,6 +125,44 @@ def test_every_particles_map_is_the_same_when_tables_fill_up(logs, threaded_call
             for a, b in zip(one.cell_values(j), many.cell_values(j)):
                 np.testing.assert_array_equal(a, b)
     assert threaded_calls["insert"] >= 2 * 15 and threaded_calls["_absorb_pairs"] >= 10
+
+
+def test_any_cut_into_pieces_gives_the_same_maps(logs, threaded_calls, monkeypatch):
+    """However many pieces a walk is cut into (one per thread, or more, taken as threads come
+    free), every particle's map and pose are those of one thread."""
+    params = SlamParams(particles=40, seed=2)
+    job = load_job(logs["corridor"], params)
+    one, pf1 = _filter_run(job, params, 1, 1.0, 20)
+    for per_thread in (1, 7):
+        monkeypatch.setattr(threaded, "PIECES_PER_THREAD", per_thread)
+        many, pf = _filter_run(job, params, 2, 1.0, 20)
+        np.testing.assert_array_equal(pf.poses, pf1.poses)
+        np.testing.assert_array_equal(pf.logw, pf1.logw)
+        for j in range(0, params.particles, 3):
+            for a, b in zip(one.cell_values(j), many.cell_values(j)):
+                np.testing.assert_array_equal(a, b)
+    assert threaded_calls["evaluate"] >= 2 * 15
+
+
+@njit(parallel=True)
+def _take_all(workers, n):
+    counter = np.zeros(1, np.int64)
+    taken = np.zeros(n, np.int64)
+    by = np.zeros(workers, np.int64)
+    for w in prange(workers):
+        while True:
+            c = fetch_add(counter, 0, 1)
+            if c >= n:
+                break
+            taken[c] += 1
+            by[w] += 1
+    return taken, by, counter
+
+
+def test_the_atomic_counter_hands_out_every_piece_once():
+    taken, by, final = _take_all(2, 200_000)
+    assert (taken == 1).all()
+    assert by.sum() == 200_000 and final[0] == 200_000 + 2   # each worker's last take finds none left
 
 
 def test_threads_per_job_never_oversubscribes():

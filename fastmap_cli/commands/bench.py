@@ -98,7 +98,8 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
     if iterations == 1:
         raise UserError("--iterations", "need at least 2 iterations (or 0 for the whole log)")
     each = "the whole log" if iterations == 0 else f"{iterations} iterations"
-    click.echo(f"fastmap bench: {len(ns) * len(res)} configurations, {each} each, threads {ts}", err=True)
+    click.echo(f"fastmap bench: {len(ns) * len(res)} configurations, {each} each (timed after an untimed run"
+               f" of the same), threads {ts}", err=True)
     rows = run_table(ns, res, iterations, reference=not no_reference, reference_max_gb=reference_max_gb,
                      log=Path(log) if log else None, progress=lambda s: click.echo(s, err=True),
                      readings=readings, threads=tuple(ts), interleave=not separate)

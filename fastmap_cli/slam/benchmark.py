@@ -5,7 +5,8 @@ widened to 15 x 15 m. The default load ("full") is the issue's: every iteration 
 reading of each of the 6 sonars and 6 IR sensors (a sensor without a new reading repeats its
 last one). Each configuration runs in its own subprocess so that its peak memory is its
 own; JIT compile (or cache load) time is measured apart by a warm-up on a tiny map before
-the timed iterations. "cells/s" counts the cells the scoring traverses (the lines of every
+the timed iterations, and the shared grid runs the iterations once untimed first (its map's
+memory mapped: see ``run_interleaved``). "cells/s" counts the cells the scoring traverses (the lines of every
 reading, traced to the range plus the likelihood window) per second.
 """
 
@@ -94,7 +95,8 @@ def every_sensor(its, description: dict, params) -> list:
 
 
 def run_interleaved(log: Path, particles: int, resolution: float, impl: str, iterations: int, seed: int = 0,
-                    readings: str = "full", threads: tuple[int, ...] = (1,)) -> list[dict]:
+                    readings: str = "full", threads: tuple[int, ...] = (1,),
+                    warm_runs: int | None = None) -> list[dict]:
     """Time the shared grid at every thread count of ``threads`` on the same iterations, in
     this process; returns one row per thread count.
 
@@ -103,6 +105,13 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
     the same particles and maps on any number of threads, so every iteration is timed once on
     each count, and a change in the machine's speed (a shared host's load moves it by 10-50 %
     within minutes) falls on all counts alike. Peak memory is then the process's, for all.
+
+    The shared grid first runs the iterations once untimed (``warm_runs``): a fresh process
+    pays for the first touch of the memory its map grows into (page faults: at 1,000
+    particles, 26,000 of them and 0.4 s of kernel time over 20 iterations, against 1,400 and
+    0.02 s once mapped), once per run, and it does not shrink with threads, so a short cold
+    run understates the threads' speed-up a long run sees (measured at 1,000 particles: 1.78x
+    cold against 1.90-1.97x warm).
     """
     from fastmap_cli.slam import inputs as I
     from fastmap_cli.slam import run as R
@@ -138,7 +147,9 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
     seconds = np.zeros((len(threads), len(its)))
     phases = np.zeros((len(threads), len(PHASES)))   # summed seconds per thread count
     map_mb = 0.0
-    for k in range(len(threads)):
+    if warm_runs is None:
+        warm_runs = 1 if impl == "shared" else 0
+    for k in range(-warm_runs, len(threads)):   # k < 0: untimed
         dpmap = cls(particles, geo, model, threads=max(threads))   # NaiveMap takes and ignores threads
         R.settle_memory()
         pf = ParticleFilter(dpmap, start, np.random.default_rng(seed), motion, params.filter, keep_history=False)
@@ -146,8 +157,10 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
             c = (i + k) % len(threads)
             dpmap.threads = threads[c]
             before = phase_seconds(pf)
-            seconds[c, i] = pf.step(it).seconds
-            phases[c] += phase_seconds(pf) - before
+            step_s = pf.step(it).seconds
+            if k >= 0:
+                seconds[c, i] = step_s
+                phases[c] += phase_seconds(pf) - before
         map_mb = max(map_mb, dpmap.nbytes() / 2**20)
         del pf, dpmap
     cells = _cells_traced(its, params, geo, start) * particles

@@ -133,7 +133,8 @@ class SharedMap:
                     np.ascontiguousarray(beams, np.float64), self.model,
                     dk.max_trace_cells(beams, self.model, geo.resolution), loglik, best, inlier, self._share)
             if self.model[ob.M_CULL] <= 0 and self._threaded(m, beams):   # culling: see threaded.evaluate
-                threaded.evaluate(*args, self._piece_views(), dk.cells_written(beams, geo.resolution))
+                views = self._piece_views()
+                threaded.evaluate(*args, views, dk.cells_written(beams, geo.resolution), threaded.n_pieces(views))
             else:
                 dk.evaluate(*args)
         self.phase_s["score"] += time.perf_counter() - t0

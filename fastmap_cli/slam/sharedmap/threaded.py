@@ -1,12 +1,14 @@
 """The scoring and writing walks of ``dp_kernels`` split over threads (``--threads``).
 
-Each walk (``walk``) is cut into one piece per thread of about equal work
-(``walk.split_walk``; a cut may fall among one node's particles or survivors). A piece
-works on its own copy of the root's dense arrays: it first lays the ancestors of its first
-node (and the node, when the piece starts among its items), then walks its events exactly
-as the one-thread kernel does. Every particle is thus scored against the same dense view,
-with the same arithmetic, as on one thread, and every survivor writes the same values into
-its own node's table: results do not depend on the thread count (a test).
+Each walk (``walk``) is cut into pieces of about equal work, ``PIECES_PER_THREAD`` per
+thread (``walk.split_walk``; a cut may fall among one node's particles or survivors), and
+each thread takes the next piece as it comes free (``atomic_counter.fetch_add``). A thread works on
+its own copy of the root's dense arrays: for each piece it restores the root's map (its
+undo stack), lays the ancestors of the piece's first node (and the node, when the piece
+starts among its items), then walks the piece's events exactly as the one-thread kernel
+does. Every particle is thus scored against the same dense view, with the same arithmetic,
+as on one thread, and every survivor writes the same values into its own node's table:
+results depend neither on the thread count nor on which thread takes which piece (a test).
 
 Writing needs room in the pool, and a table that fills up must grow, which moves pool
 memory that other threads read. So writing goes in rounds: every target's table is first
@@ -31,39 +33,59 @@ from fastmap_cli.slam.sharedmap import ancestry as at
 from fastmap_cli.slam.sharedmap import dp_kernels as dk
 from fastmap_cli.slam.sharedmap import grid as g
 from fastmap_cli.slam.sharedmap import walk
+from fastmap_cli.slam.sharedmap.atomic_counter import fetch_add
+
+# Pieces a walk is cut into per thread, handed out as threads come free (``atomic_counter``): a
+# thread slowed down (its core lent to another process, a piece heavier than its estimate)
+# leaves its share to the others, at the cost of laying one more ancestor stack per piece.
+# Measured at 1,000 particles, 2 threads against 1: 1 piece 1.86 / 1.75x, 2: 1.91 / 1.85x,
+# 4: 1.90-1.95x, 8: 1.89 / 1.95x; at 10,000 all about 2.0x.
+PIECES_PER_THREAD = 4
+
+
+def n_pieces(views) -> int:
+    """Pieces of each walk for the threads' views (one row per thread)."""
+    return views[0].shape[0] * PIECES_PER_THREAD
 
 
 @njit(cache=True, nogil=True)
-def _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room, n_events):
-    """Piece c's dense view: row c of ``views`` set to the root arrays, with its start's
-    ancestors laid."""
-    vd = views[0][c]
-    vh = views[1][c]
-    vs = views[2][c]
+def _worker_view(root, views, w, room, n_events):
+    """Thread w's dense view (row w of ``views``) set to the root arrays, and its undo stack."""
+    vd = views[0][w]
+    vh = views[1][w]
+    vs = views[2][w]
     vd[:] = root[0]
     vh[:] = root[1]
     vs[:] = root[2]
     undo, marks = walk.undo_stack(room, n_events)
-    top = np.int64(0)
+    return vd, vh, vs, undo, marks
+
+
+@njit(cache=True, nogil=True)
+def _start_piece(toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths, c):
+    """Bring a thread's view from where its last piece left it (undo stack at ``top``) back
+    to the root's map, then lay piece c's start ancestors. Returns ``(top, depth)``."""
+    top = walk.restore(vd, vh, vs, undo, top, np.int64(0))
     depth = 0
     for i in range(depths[c]):
         top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, stacks[c, i])
-    return vd, vh, vs, undo, marks, top, depth
+    return top, depth
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
              node, slot_poses, beams, model, max_cells, loglik_out, best_out, inlier_out, share_out,
-             views, cells_each):
-    """``dp_kernels.evaluate`` on threads (same outputs, bit for bit), one piece of the walk
-    per row of ``views`` (three (pieces, cells) arrays like the root's: the pieces' views).
+             views, cells_each, pieces):
+    """``dp_kernels.evaluate`` on threads (same outputs, bit for bit): the walk cut into
+    ``pieces`` (``n_pieces``), taken by one thread per row of ``views`` (three (threads,
+    cells) arrays like the root's: the threads' dense views) as each comes free.
 
     ``cells_each`` (cells one particle reads) weighs a particle against a laid entry when
     the walk is cut. Not with candidate culling (``model[M_CULL]`` > 0): a piece culls
     against the bests of its own candidates only, so the culled values would depend on
     the cut (``SharedMap`` scores those on one thread).
     """
-    n_pieces = views[0].shape[0]
+    n_workers = views[0].shape[0]
     parent = T[0]
     cap = parent.shape[0]
     toff, tcls, tcnt = tables
@@ -71,24 +93,31 @@ def evaluate(T, tables, pool, root, prior, fade_pow, now, grid,
     pd, ph, ps = prior
     events, room, _ = walk.walk_events(T, tcnt, walk.subtree_counts(parent, node, cap), 1.0, 0.0)
     start, items = walk.group_by_node(node, cap)
-    bounds, stacks, depths, head, tail = walk.split_walk(events, tcnt.astype(np.float64), n_pieces, start,
+    bounds, stacks, depths, head, tail = walk.split_walk(events, tcnt.astype(np.float64), pieces, start,
                                                          np.full(items.shape[0], cells_each))
-    for c in prange(n_pieces):
-        _score_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, toff, tcls, slots, root,
-                     views, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out,
-                     inlier_out, share_out)
+    counter = np.zeros(1, np.int64)
+    for w in prange(n_workers):
+        _score_worker(w, counter, pieces, bounds, stacks, depths, head, tail, events, room, start, items, toff, tcls,
+                      slots, root, views, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells,
+                      loglik_out, best_out, inlier_out, share_out)
 
 
 @njit(cache=True, nogil=True)
-def _score_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, toff, tcls, slots, root,
-                 views, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells, loglik_out, best_out,
-                 inlier_out, share_out):
-    """Piece c of the scoring walk (one thread's share of ``evaluate``)."""
-    vd, vh, vs, undo, marks, top, depth = _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room,
-                                                      events.shape[0])
-    dk.score_events(events, bounds[c], bounds[c + 1], head[c, 0], head[c, 1], tail[c], start, items, toff, tcls,
-                    slots, vd, vh, vs, undo, marks, top, depth, pd, ph, ps, fade_pow, now, grid, slot_poses, beams,
-                    model, max_cells, new_bests(), loglik_out, best_out, inlier_out, share_out)
+def _score_worker(w, counter, pieces, bounds, stacks, depths, head, tail, events, room, start, items, toff, tcls,
+                  slots, root, views, pd, ph, ps, fade_pow, now, grid, slot_poses, beams, model, max_cells,
+                  loglik_out, best_out, inlier_out, share_out):
+    """Thread w's share of ``evaluate``: the next piece of the scoring walk until none is left."""
+    vd, vh, vs, undo, marks = _worker_view(root, views, w, room, events.shape[0])
+    top = np.int64(0)
+    while True:
+        c = fetch_add(counter, 0, 1)
+        if c >= pieces:
+            return
+        top, depth = _start_piece(toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths, c)
+        top = dk.score_events(events, bounds[c], bounds[c + 1], head[c, 0], head[c, 1], tail[c], start, items, toff,
+                              tcls, slots, vd, vh, vs, undo, marks, top, depth, pd, ph, ps, fade_pow, now, grid,
+                              slot_poses, beams, model, max_cells, new_bests(), loglik_out, best_out, inlier_out,
+                              share_out)
 
 
 @njit(cache=True, nogil=True)
@@ -258,46 +287,54 @@ def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tg
     node's table is full, piece by piece of the walk ``plan`` (``_round_walk``), emptying the
     ``pending`` tables first. Returns (new entries written, int64; done uint8 per todo)."""
     parent = T[0]
-    n_pieces = views[0].shape[0]
+    n_workers = views[0].shape[0]
     toff, tcls, tcnt = tables
     slots, fv = pool
     events, room, laid, start, items, bounds, stacks, depths, head, tail = plan
+    pieces = bounds.shape[0] - 1
     done = np.zeros(todo.shape[0], np.uint8)
-    added = np.zeros((n_pieces, 3), np.int64)
-    for c in prange(n_pieces):
-        _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added,
-                     parent, toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos,
-                     slot_poses, beams, best, inlier, share, max_cells, pending)
+    added = np.zeros((pieces, 8), np.int64)   # a cache line per piece: threads count apart
+    counter = np.zeros(1, np.int64)
+    for w in prange(n_workers):
+        _write_worker(w, counter, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done,
+                      added, parent, toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src,
+                      pos, slot_poses, beams, best, inlier, share, max_cells, pending)
     return np.sum(added[:, 1]), done
 
 
 @njit(cache=True, nogil=True)
-def _write_piece(c, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added, parent,
-                 toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
-                 beams, best, inlier, share, max_cells, pending):
-    """Piece c of a writing round (one thread's share of ``_write_round``); counts its new
-    entries in ``added[c, 1]``."""
-    vd, vh, vs, undo, marks, top, depth = _piece_view(root, views, stacks, depths, c, toff, tcls, slots, room,
-                                                      events.shape[0])
+def _write_worker(w, counter, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done, added,
+                  parent, toff, tcls, tcnt, slots, fv, root, views, fade_pow, now, grid, tgt_node, tgt_src, pos,
+                  slot_poses, beams, best, inlier, share, max_cells, pending):
+    """Thread w's share of a writing round: the next piece until none is left; piece c counts
+    its new entries in ``added[c, 1]``."""
+    vd, vh, vs, undo, marks = _worker_view(root, views, w, room, events.shape[0])
     bufs = (np.empty(max_cells, np.int32), np.empty(max_cells, np.float64), np.empty(max_cells, np.float64),
             np.empty(max_cells, np.float64), np.empty(max_cells, np.float64))
-    count = added[c]
-    if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
-        _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent, toff,
-                     tcls, tcnt, slots, fv, vd, vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
-                     beams, best, inlier, share, bufs, pending)
-    last = bounds[c + 1] - 1
-    for q in range(bounds[c], bounds[c + 1]):
-        v = events[q] - 1
-        if v >= 0:
-            _empty_pending(toff, tcls, tcnt, slots, pending, v)   # a fresh target is laid (it has no entries)
-            top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
-            hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
-            _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh,
-                         vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs,
-                         pending)
-        else:
-            top, depth = walk.leave(vd, vh, vs, undo, marks, top, depth)
+    pieces = bounds.shape[0] - 1
+    top = np.int64(0)
+    while True:
+        c = fetch_add(counter, 0, 1)
+        if c >= pieces:
+            return
+        top, depth = _start_piece(toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths, c)
+        count = added[c]
+        if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
+            _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent,
+                         toff, tcls, tcnt, slots, fv, vd, vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos,
+                         slot_poses, beams, best, inlier, share, bufs, pending)
+        last = bounds[c + 1] - 1
+        for q in range(bounds[c], bounds[c + 1]):
+            v = events[q] - 1
+            if v >= 0:
+                _empty_pending(toff, tcls, tcnt, slots, pending, v)   # a fresh target is laid (it has no entries)
+                top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
+                hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
+                _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd,
+                             vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier,
+                             share, bufs, pending)
+            else:
+                top, depth = walk.leave(vd, vh, vs, undo, marks, top, depth)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -345,7 +382,7 @@ def insert(T, tables, pool, gstate, fheads, root, fade_pow, now, grid, tgt_node,
     pos[:, 3] = -1
     todo = np.arange(len(tgt_node), dtype=np.int64)
     while True:
-        plan = _round_walk(T, tables[2], tgt_node, todo, cells_each, views[0].shape[0], in_place)
+        plan = _round_walk(T, tables[2], tgt_node, todo, cells_each, n_pieces(views), in_place)
         added, done = _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tgt_src, todo, pos,
                                    slot_poses, beams, best, inlier, share, max_cells, plan, pending)
         gstate[1] += added
