@@ -245,9 +245,6 @@ def write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gsta
     cap = np.int64(1) << cls
     mask = cap - 1
     off = toff[t]
-    # t's entry count kept in a register and stored on return: counters of nodes other
-    # threads write share its cache line (a store per entry made the line bounce)
-    cnt = tcnt[t]
     b, k, i, n = pos[0], pos[1], pos[2], pos[3]
     while b < beams.shape[0]:
         while k < int(beams[b, ob.B_LINES]):
@@ -264,10 +261,8 @@ def write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gsta
                     key = slots[off + q, 0]
                 s = off + q
                 if key == g.EMPTY:
-                    if 4 * (cnt + 1) > 3 * cap:
+                    if 4 * (tcnt[t] + 1) > 3 * cap:
                         pos[0], pos[1], pos[2], pos[3] = b, k, i, n
-                        gstate[1] += cnt - tcnt[t]
-                        tcnt[t] = cnt
                         return False
                     if start == stop:
                         od, oh, ost = rd[c], rh[c], rs[c]
@@ -276,7 +271,8 @@ def write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gsta
                         # twice the time of the probes themselves
                         od, oh, ost = g.lookup_a(parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, start, stop, c)
                     slots[s, 0] = c      # the empty slot the probe ended on is the entry's place
-                    cnt += 1
+                    tcnt[t] += 1
+                    gstate[1] += 1
                 else:
                     od, oh, ost = fv[s, 1], fv[s, 2], slots[s, 3]
                 fv[s, 1], fv[s, 2] = ob.add_update(od, oh, now - ost, u_dd[i], u_dh[i], fade_pow)
@@ -287,8 +283,6 @@ def write_lines(pos, t, j, parent, toff, tcls, tcnt, slots, fv, rd, rh, rs, gsta
             k += 1
         k = 0
         b += 1
-    gstate[1] += cnt - tcnt[t]
-    tcnt[t] = cnt
     return True
 
 

@@ -293,7 +293,9 @@ def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tg
     events, room, laid, start, items, bounds, stacks, depths, head, tail = plan
     pieces = bounds.shape[0] - 1
     done = np.zeros(todo.shape[0], np.uint8)
-    added = np.zeros((pieces, 8), np.int64)   # a cache line per piece: threads count apart
+    # a cache line per piece: every new entry counts in its piece's row (rows of 3 shared lines
+    # between threads: writing on 2 threads 2-5 % slower, A B A B)
+    added = np.zeros((pieces, 8), np.int64)
     counter = np.zeros(1, np.int64)
     for w in prange(n_workers):
         _write_worker(w, counter, bounds, stacks, depths, head, tail, events, room, start, items, laid, todo, done,
