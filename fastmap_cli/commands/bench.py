@@ -75,7 +75,8 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
     a grid per particle, on a fixed simulated assault-course log (5 % motion noise, 15 x
     15 m grid, one core; --threads 1,2 adds the shared grid on 2 threads). JIT compile time
     is excluded from the per-iteration figures and shown apart (numba caches it, so a
-    second run does not pay it).
+    second run does not pay it), and the shared grid is timed after an untimed run of the
+    same iterations (a fresh process's first touch of its map's memory is paid once per run).
 
     With --accuracy: the accuracy suite (every bundled course, 5 seeds, 1,000 particles with
     the prior map; the long loop also without; loop5 at 50 and 1,000 particles when --loop5

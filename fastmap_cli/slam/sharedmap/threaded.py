@@ -62,14 +62,18 @@ def _worker_view(root, views, w, room, n_events):
 
 
 @njit(cache=True, nogil=True)
-def _start_piece(toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths, c):
-    """Bring a thread's view from where its last piece left it (undo stack at ``top``) back
-    to the root's map, then lay piece c's start ancestors. Returns ``(top, depth)``."""
+def _next_piece(counter, pieces, toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths):
+    """Take the next piece c (-1: none left) and bring the thread's view from where its last
+    piece left it (undo stack at ``top``) back to the root's map, then lay piece c's start
+    ancestors. Returns ``(c, top, depth)``."""
+    c = fetch_add(counter, 0, 1)
+    if c >= pieces:
+        return np.int64(-1), top, 0
     top = walk.restore(vd, vh, vs, undo, top, np.int64(0))
     depth = 0
     for i in range(depths[c]):
         top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, stacks[c, i])
-    return top, depth
+    return c, top, depth
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -110,10 +114,9 @@ def _score_worker(w, counter, pieces, bounds, stacks, depths, head, tail, events
     vd, vh, vs, undo, marks = _worker_view(root, views, w, room, events.shape[0])
     top = np.int64(0)
     while True:
-        c = fetch_add(counter, 0, 1)
-        if c >= pieces:
+        c, top, depth = _next_piece(counter, pieces, toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths)
+        if c < 0:
             return
-        top, depth = _start_piece(toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths, c)
         top = dk.score_events(events, bounds[c], bounds[c + 1], head[c, 0], head[c, 1], tail[c], start, items, toff,
                               tcls, slots, vd, vh, vs, undo, marks, top, depth, pd, ph, ps, fade_pow, now, grid,
                               slot_poses, beams, model, max_cells, new_bests(), loglik_out, best_out, inlier_out,
@@ -316,10 +319,9 @@ def _write_worker(w, counter, bounds, stacks, depths, head, tail, events, room, 
     pieces = bounds.shape[0] - 1
     top = np.int64(0)
     while True:
-        c = fetch_add(counter, 0, 1)
-        if c >= pieces:
+        c, top, depth = _next_piece(counter, pieces, toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths)
+        if c < 0:
             return
-        top, depth = _start_piece(toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths, c)
         count = added[c]
         if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
             _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent,
