@@ -38,8 +38,9 @@ from fastmap_cli.slam.sharedmap.atomic_counter import fetch_add
 # Pieces a walk is cut into per thread, handed out as threads come free (``atomic_counter``): a
 # thread slowed down (its core lent to another process, a piece heavier than its estimate)
 # leaves its share to the others, at the cost of laying one more ancestor stack per piece.
-# Measured at 1,000 particles, 2 threads against 1: 1 piece 1.86 / 1.75x, 2: 1.91 / 1.85x,
-# 4: 1.90-1.95x, 8: 1.89 / 1.95x; at 10,000 all about 2.0x.
+# In a quiet hour, 1,000 particles, 2 threads against 1, two runs each: 1 piece 1.97 / 1.86x,
+# 2: 1.93 / 1.92x, 4: 1.78 / 1.94x, 8: 1.90 / 1.92x (noise); against the one fixed piece per
+# thread of before, A B A B, writing on 2 threads took 13.9-15.4 ms against 15.0-21.9.
 PIECES_PER_THREAD = 4
 
 
@@ -296,8 +297,8 @@ def _write_round(T, tables, pool, root, views, fade_pow, now, grid, tgt_node, tg
     events, room, laid, start, items, bounds, stacks, depths, head, tail = plan
     pieces = bounds.shape[0] - 1
     done = np.zeros(todo.shape[0], np.uint8)
-    # a cache line per piece: every new entry counts in its piece's row (rows of 3 shared lines
-    # between threads: writing on 2 threads 2-5 % slower, A B A B)
+    # a cache line per piece: every new entry counts in its piece's row, and pieces next to
+    # each other run on different threads (rows of 3: no clear difference on this host, A B A B)
     added = np.zeros((pieces, 8), np.int64)
     counter = np.zeros(1, np.int64)
     for w in prange(n_workers):
