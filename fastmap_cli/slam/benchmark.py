@@ -6,8 +6,8 @@ reading of each of the 6 sonars and 6 IR sensors (a sensor without a new reading
 last one). Each configuration runs in its own subprocess so that its peak memory is its
 own; JIT compile (or cache load) time is measured apart by a warm-up on a tiny map before
 the timed iterations, and the shared grid runs the iterations once untimed first (its map's
-memory mapped: see ``run_interleaved``). "cells/s" counts the cells the scoring traverses (the lines of every
-reading, traced to the range plus the likelihood window) per second.
+memory mapped: see ``run_interleaved``). "cells/s" counts the cells the scoring traverses
+(the lines of every reading, traced to the range plus the likelihood window) per second.
 """
 
 from __future__ import annotations
@@ -110,8 +110,8 @@ def run_interleaved(log: Path, particles: int, resolution: float, impl: str, ite
     pays for the first touch of the memory its map grows into (page faults: at 1,000
     particles, 26,000 of them and 0.4 s of kernel time over 20 iterations, against 1,400 and
     0.02 s once mapped), once per run, and it does not shrink with threads, so a short cold
-    run understates the threads' speed-up a long run sees (measured at 1,000 particles: 1.78x
-    cold against 1.90-1.97x warm).
+    run understates the threads' speed-up a long run sees (same code, same hour: 1,000
+    particles 1.83x cold against 1.92x warm, 10,000 1.88x against 1.98x).
     """
     from fastmap_cli.slam import inputs as I
     from fastmap_cli.slam import run as R

@@ -323,23 +323,35 @@ def _write_worker(w, counter, bounds, stacks, depths, head, tail, events, room, 
         c, top, depth = _next_piece(counter, pieces, toff, tcls, slots, vd, vh, vs, undo, marks, top, stacks, depths)
         if c < 0:
             return
-        count = added[c]
-        if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
-            _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent,
-                         toff, tcls, tcnt, slots, fv, vd, vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos,
-                         slot_poses, beams, best, inlier, share, bufs, pending)
-        last = bounds[c + 1] - 1
-        for q in range(bounds[c], bounds[c + 1]):
-            v = events[q] - 1
-            if v >= 0:
-                _empty_pending(toff, tcls, tcnt, slots, pending, v)   # a fresh target is laid (it has no entries)
-                top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
-                hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
-                _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd,
-                             vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier,
-                             share, bufs, pending)
-            else:
-                top, depth = walk.leave(vd, vh, vs, undo, marks, top, depth)
+        top = _write_events(c, bounds, stacks, depths, head, tail, events, start, items, laid, todo, done, added[c],
+                            parent, toff, tcls, tcnt, slots, fv, vd, vh, vs, undo, marks, top, depth, fade_pow, now,
+                            grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs, pending)
+
+
+@njit(cache=True, nogil=True)
+def _write_events(c, bounds, stacks, depths, head, tail, events, start, items, laid, todo, done, count, parent, toff,
+                  tcls, tcnt, slots, fv, vd, vh, vs, undo, marks, top, depth, fade_pow, now, grid, tgt_node, tgt_src,
+                  pos, slot_poses, beams, best, inlier, share, bufs, pending):
+    """Piece c of a writing round over the view standing at its start (``_next_piece``), as
+    ``dp_kernels.score_events`` for scoring; new entries counted in ``count[1]``. Returns
+    the undo stack's top at the end."""
+    if head[c, 0] >= 0:   # the piece begins among the items of its deepest stacked node
+        _write_items(head[c, 0], head[c, 1], stacks[c, depths[c] - 1], items, laid, todo, done, count, parent, toff,
+                     tcls, tcnt, slots, fv, vd, vh, vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses,
+                     beams, best, inlier, share, bufs, pending)
+    last = bounds[c + 1] - 1
+    for q in range(bounds[c], bounds[c + 1]):
+        v = events[q] - 1
+        if v >= 0:
+            _empty_pending(toff, tcls, tcnt, slots, pending, v)   # a fresh target is laid (it has no entries)
+            top, depth = walk.enter(toff, tcls, slots, vd, vh, vs, undo, marks, top, depth, v)
+            hi = tail[c] if q == last and tail[c] >= 0 else start[v + 1]
+            _write_items(start[v], hi, v, items, laid, todo, done, count, parent, toff, tcls, tcnt, slots, fv, vd, vh,
+                         vs, fade_pow, now, grid, tgt_node, tgt_src, pos, slot_poses, beams, best, inlier, share, bufs,
+                         pending)
+        else:
+            top, depth = walk.leave(vd, vh, vs, undo, marks, top, depth)
+    return top
 
 
 @njit(cache=True, nogil=True, inline="always")
