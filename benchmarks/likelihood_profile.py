@@ -1,4 +1,4 @@
-"""The readings' log-likelihood around the true path, per map setting (``slam.likelihood_profile``).
+"""The readings' log-likelihood around the true path, per map setting (``slam.benches.likelihood_profile``).
 
     python benchmarks/likelihood_profile.py [--courses corridor,assault] [--seeds 1,2,3] [--prior none]
         [--per-sensor] [--variant NAME=GROUP.NAME=VALUE[,...]] [--png profile.png] [--workdir DIR]
@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from fastmap_cli.slam import inputs, run
-from fastmap_cli.slam.likelihood_profile import one_sensor, peak, sensors, truth_profiles
+from fastmap_cli.slam.benches.likelihood_profile import one_sensor, peak, sensors, truth_profiles
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
 

@@ -23,7 +23,7 @@ from PIL import Image
 from fastmap_cli.log import LogReader
 from fastmap_cli.render import render_map_png
 from fastmap_cli.slam import inputs, outputs
-from fastmap_cli.slam.dpslam_reference import TRAJECTORY, reference_poses
+from fastmap_cli.slam.benches.dpslam_reference import TRAJECTORY, reference_poses
 from fastmap_cli.slam.params import SlamParams
 
 

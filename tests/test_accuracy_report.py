@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastmap_cli.slam import accuracy as A
+from fastmap_cli.slam.benches import accuracy as A
 
 
 def _run(seed: int, rect_found: bool, bin_erased: bool) -> dict:

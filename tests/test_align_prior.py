@@ -1,5 +1,5 @@
 """The grid placed so that the prior's walls lie mid-cell (``map.align_prior``), and the
-likelihood profile around the true path (``slam.likelihood_profile``) that shows why."""
+likelihood profile around the true path (``slam.benches.likelihood_profile``) that shows why."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from fastmap_cli.course import load_course, parse_course
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.slam import inputs as I
 from fastmap_cli.slam import run as R
-from fastmap_cli.slam.likelihood_profile import one_sensor, peak, sensors, shifted, truth_profiles
-from fastmap_cli.slam.metrics import outline_mask
+from fastmap_cli.slam.benches.likelihood_profile import one_sensor, peak, sensors, shifted, truth_profiles
+from fastmap_cli.slam.evaluation.metrics import outline_mask
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.sharedmap.prior import course_masks, lattice_origin, mid_cell_offsets
 

@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 from fastmap_cli.devices.sim.run import run_sim
-from fastmap_cli.slam import benchmark as B
 from fastmap_cli.slam import inputs as R
+from fastmap_cli.slam.benches import benchmark as B
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
 from tests.cli_runner import run_cli

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fastmap_cli.slam import accuracy
-from fastmap_cli.slam.dpslam_reference import (
+from fastmap_cli.slam.benches import accuracy
+from fastmap_cli.slam.benches.dpslam_reference import (
     FLAT_TRAJECTORY,
     SEEDED_TRAJECTORIES,
     read_trajectory,

@@ -14,7 +14,7 @@ from fastmap_cli.devices.sim.run import FAR_WARN_M, SIM_FACTS_SCHEMA, run_sim, s
 from fastmap_cli.errors import UserError
 from fastmap_cli.log import LogReader, validate_message
 from fastmap_cli.paths import COURSES_DIR
-from fastmap_cli.slam.sim_facts import sim_facts
+from fastmap_cli.slam.evaluation.sim_facts import sim_facts
 
 NEW_COURSES = ("long_loop", "rooms", "cluttered")
 BUNDLED = ("assault", "alternative", "assault_misplaced_bin", "corridor")

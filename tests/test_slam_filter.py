@@ -9,8 +9,8 @@ from fastmap_cli.course import load_course
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.slam import inputs as I
 from fastmap_cli.slam import run as R
+from fastmap_cli.slam.evaluation.metrics import interpolate_poses
 from fastmap_cli.slam.filters.resampling import effective_sample_size, log_normalise, low_variance_resample
-from fastmap_cli.slam.metrics import interpolate_poses
 from fastmap_cli.slam.models import observation as ob
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.sharedmap.dpmap import SharedMap

@@ -16,7 +16,7 @@ import pytest
 from fastmap_cli.errors import UserError
 from fastmap_cli.importers.dpslam import import_dpslam
 from fastmap_cli.kinematics import wrap_angle
-from fastmap_cli.slam import consistency as cs
+from fastmap_cli.slam.evaluation import consistency as cs
 from fastmap_cli.slam.filters.particle import ParticleFilter
 from fastmap_cli.slam.inputs import Iteration
 from fastmap_cli.slam.models import laser

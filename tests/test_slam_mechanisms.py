@@ -203,7 +203,7 @@ def test_two_levels_without_replay_give_the_results_of_before(logs, tmp_path):
 def test_replay_writes_the_last_scans_as_one_particle_at_those_poses_would(logs):
     """A new segment's map after the replay holds, for every particle, what one particle
     writing the replayed scans at their poses holds (consistency.trajectory_map)."""
-    from fastmap_cli.slam import consistency as cs
+    from fastmap_cli.slam.evaluation import consistency as cs
     from fastmap_cli.slam.inputs import load_job
     from fastmap_cli.slam.run import new_map, replay_segment
     from fastmap_cli.slam.sharedmap import occupancy

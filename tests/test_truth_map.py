@@ -9,11 +9,11 @@ import pytest
 from fastmap_cli.devices.sim.run import run_sim
 from fastmap_cli.errors import UserError
 from fastmap_cli.importers.dpslam import import_dpslam
-from fastmap_cli.slam import accuracy as A
 from fastmap_cli.slam import inputs
+from fastmap_cli.slam.benches import accuracy as A
+from fastmap_cli.slam.benches.truth_map import truth_path_map, truth_path_scores
 from fastmap_cli.slam.outputs import map_report
 from fastmap_cli.slam.params import SlamParams
-from fastmap_cli.slam.truth_map import truth_path_map, truth_path_scores
 
 
 @pytest.fixture(scope="module")

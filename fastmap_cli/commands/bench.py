@@ -23,7 +23,7 @@ def _numbers(option: str, text: str, kind):
 def _check_budget(ns: list[int], res: list[float]) -> None:
     """UserError for a grid or a particle count the machine cannot hold (slam/budget.py)."""
     from fastmap_cli.slam import budget
-    from fastmap_cli.slam.benchmark import MAP_SIZE
+    from fastmap_cli.slam.benches.benchmark import MAP_SIZE
 
     for r in res:
         if not r <= 1.0 or (MAP_SIZE / r) ** 2 > budget.MAX_CELLS:
@@ -88,7 +88,7 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
     if accuracy:
         _accuracy(json_path, full, seeds, loop5, courses, sets, workdir)
         return
-    from fastmap_cli.slam.benchmark import format_table, run_table
+    from fastmap_cli.slam.benches.benchmark import format_table, run_table
 
     ns = _numbers("--particles", particles, int)
     res = _numbers("--resolution", resolution, float)
@@ -110,7 +110,7 @@ def command(particles, resolution, iterations, no_reference, reference_max_gb, l
 
 
 def _accuracy(json_path, full, seeds, loop5, courses, sets, workdir) -> None:
-    from fastmap_cli.slam.accuracy import bundled_courses, format_table, run_accuracy
+    from fastmap_cli.slam.benches.accuracy import bundled_courses, format_table, run_accuracy
     from fastmap_cli.slam.params import SlamParams
 
     seed_list = tuple(_numbers("--seeds", seeds, int))

@@ -36,7 +36,7 @@ from fastmap_cli.course.model import BUILTIN_MATERIALS, CIRCLE_SEGMENTS, Course,
 __all__ = [
     "BUILTIN_MATERIALS",
     "CIRCLE_SEGMENTS",
-    "COURSES_DIR",  # fastmap_cli.paths.COURSES_DIR, imported from here by slam/accuracy.py
+    "COURSES_DIR",  # fastmap_cli.paths.COURSES_DIR, imported from here by slam/benches/accuracy.py
     "MAX_DRIVE_S",
     "MAX_WORLD_M",
     "Course",

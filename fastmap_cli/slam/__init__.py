@@ -19,9 +19,16 @@ Sub-packages, bottom up:
 The job, on top: ``params`` / ``flat_params`` (parameters), ``inputs`` (a log turned into
 iterations, grid, prior and motion model; ``budget`` and ``log_checks`` refuse what cannot
 run), ``run`` (``run_slam``: inputs -> map and filter -> loop -> outputs), ``outputs``
-(result.mcap, metrics.json, map.png), ``metrics`` and ``consistency`` (errors against the
-truth; scan consistency and loop closure), ``sim_facts``, ``benchmark`` (speed) and
-``accuracy`` (the accuracy suite).
+(result.mcap, metrics.json, map.png; ``map_updates``, ``foxglove_topics``).
+
+Below the job's outputs, ``evaluation``: how good a result is: ``metrics`` (errors and map
+scores against the truth), ``consistency`` (scan consistency and loop closure of a laser
+trajectory), ``sim_facts`` (the simulator's facts about a run).
+
+On top of the job, ``benches``: what runs jobs to measure them: ``benchmark`` (speed),
+``accuracy`` (the accuracy suite and its targets), ``truth_map`` (the map of the true path:
+what the sensors can show at best), ``likelihood_profile`` (the readings scored around the
+true path), ``dpslam_reference`` (the original DP-SLAM's loop5 trajectories as a yardstick).
 """
 
 import hashlib as _hashlib

@@ -17,9 +17,10 @@ from fastmap_cli import atomic, jsonfile
 from fastmap_cli.log import LogWriter
 from fastmap_cli.log import foxglove as fx
 from fastmap_cli.result_png import ResultPicture, render_result_picture
-from fastmap_cli.slam import consistency as cs
 from fastmap_cli.slam import foxglove_topics as ft
-from fastmap_cli.slam import metrics as mt
+from fastmap_cli.slam.evaluation import consistency as cs
+from fastmap_cli.slam.evaluation import metrics as mt
+from fastmap_cli.slam.evaluation.sim_facts import sim_facts
 from fastmap_cli.slam.map_updates import MapTracker
 from fastmap_cli.slam.models import laser
 from fastmap_cli.slam.models import observation as ob
@@ -27,7 +28,6 @@ from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.sharedmap import occupancy as oc
 from fastmap_cli.slam.sharedmap.dpmap import GridGeometry
 from fastmap_cli.slam.sharedmap.prior import course_masks
-from fastmap_cli.slam.sim_facts import sim_facts
 
 
 class ResultWriter:

@@ -16,7 +16,8 @@ from typing import Callable
 import numpy as np
 
 from fastmap_cli.errors import UserError
-from fastmap_cli.slam import consistency, outputs
+from fastmap_cli.slam import outputs
+from fastmap_cli.slam.evaluation import consistency
 from fastmap_cli.slam.filters import hierarchy
 from fastmap_cli.slam.filters.divergence import DivergenceGuard
 from fastmap_cli.slam.filters.particle import ParticleFilter

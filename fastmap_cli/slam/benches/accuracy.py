@@ -99,8 +99,8 @@ def run_case(case: Case, workdir: Path, loop5_text: Path | None,
              progress: Callable[[str], None] | None = None) -> dict:
     """Run every seed of a case; returns its row (medians and worsts over the seeds). A
     simulated case also scores the map of each log's true path (``truth_map``)."""
+    from fastmap_cli.slam.benches.truth_map import truth_path_scores
     from fastmap_cli.slam.run import run_slam
-    from fastmap_cli.slam.truth_map import truth_path_scores
 
     runs = []
     for seed in case.seeds:
@@ -320,7 +320,7 @@ def run_accuracy(workdir: Path, seeds: tuple[int, ...], full: bool = False, loop
             progress(f"[{k + 1}/{len(cases)}] {case.label}, seeds {','.join(map(str, case.seeds))}")
         rows.append(run_case(case, workdir, loop5_text, progress))
     if loop5_text is not None:
-        from fastmap_cli.slam import dpslam_reference as ref
+        from fastmap_cli.slam.benches import dpslam_reference as ref
 
         log = _loop5_log(workdir, loop5_text)
         for seed, path in ref.SEEDED_TRAJECTORIES.items():
@@ -335,7 +335,7 @@ def reference_row(loop5_log: Path, trajectory: Path, label: str, seed: int | Non
     """A stored trajectory of the original DP-SLAM on loop5, scored as the loop5 rows are (no
     run: its poses are stored, ``dpslam_reference``); ``seed``: DP-SLAM's, for its shipped runs."""
     from fastmap_cli.slam import inputs, outputs
-    from fastmap_cli.slam.dpslam_reference import reference_poses
+    from fastmap_cli.slam.benches.dpslam_reference import reference_poses
 
     params = SlamParams(particles=LOOP5_PARTICLES)
     job = inputs.load_job(loop5_log, params)

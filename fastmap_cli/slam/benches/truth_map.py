@@ -15,7 +15,7 @@ import numpy as np
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.slam import inputs
-from fastmap_cli.slam.metrics import interpolate_poses
+from fastmap_cli.slam.evaluation.metrics import interpolate_poses
 from fastmap_cli.slam.outputs import map_report
 from fastmap_cli.slam.params import SlamParams
 from fastmap_cli.slam.run import new_map

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from fastmap_cli.kinematics import wrap_angle
+from fastmap_cli.slam.evaluation.metrics import align_start
 from fastmap_cli.slam.filters.hierarchy import compose, relative
-from fastmap_cli.slam.metrics import align_start
 
 TRAJECTORY = Path(__file__).with_name("dpslam_loop5_trajectory.csv")            # as shipped: two levels
 FLAT_TRAJECTORY = Path(__file__).with_name("dpslam_loop5_flat_trajectory.csv")  # its flat filter alone

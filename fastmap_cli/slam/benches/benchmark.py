@@ -236,8 +236,8 @@ def run_table(particles=(10, 100, 1000, 10000), resolutions=(0.05, 0.10), iterat
                                  f"needs {naive_bytes(n, res) / 2**30:.1f} GiB of grids (> {reference_max_gb:g})"})
                     progress(f"  {impl:6s} N={n:<6d} res={res:.2f}: skipped ({rows[-1]['skipped']})")
                     continue
-                cmd = [sys.executable, "-m", "fastmap_cli.slam.benchmark", "--one", str(log), str(n), str(res), impl,
-                       str(iterations), readings, ",".join(map(str, ts))]
+                cmd = [sys.executable, "-m", "fastmap_cli.slam.benches.benchmark", "--one", str(log), str(n), str(res),
+                       impl, str(iterations), readings, ",".join(map(str, ts))]
                 env = dict(os.environ, NUMBA_NUM_THREADS=str(max(ts)), OMP_NUM_THREADS="1")
                 done = subprocess.run(cmd, capture_output=True, text=True, env=env)
                 if done.returncode != 0:

@@ -13,8 +13,8 @@ import dataclasses
 
 import numpy as np
 
+from fastmap_cli.slam.benches.truth_map import true_iterations
 from fastmap_cli.slam.models import observation as ob
-from fastmap_cli.slam.truth_map import true_iterations
 
 AXES = ("forward", "left", "turn")
 
