@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 from fastmap_cli.errors import UserError
 from fastmap_cli.overrides import apply_overrides
+from fastmap_cli.slam.models.observation import WALLS_CONTINUE
 
 LASER_SEGMENT = 40   # hierarchy.segment -1 on laser logs: DP-SLAM's LOW_DURATION
 SIGNED = re.compile(r"odometry\.cdt_[cdt]_per_[dt]$")   # drift terms may be negative
@@ -113,6 +114,11 @@ class ModelParams:
     tau_max: float = 40.0
     robust_update: bool = True        # write readings weighted by their inlier probability
     readings: str = "latest"          # latest: one reading per sensor per iteration; all: every new one
+    walls_continue: str = "off"       # a reading that ends in a never-observed cell: "off" scores it with the
+                                      # unseen cell's stop rate; "any" with that of its most opaque observed
+                                      # neighbour of 8, "line" only of one with an observed cell beyond it in
+                                      # the same direction: a mapped wall goes on (sonar / IR; a prior map
+                                      # leaves no cell of its world unseen; ``scoring.wall_neighbour``)
 
 
 @dataclass
@@ -362,6 +368,9 @@ class SlamParams:
                 raise UserError("--set", f"{g}.resample: must be 'ess' or 'distinct' (got {how!r})")
         if self.odometry.model not in ("rtr", "cdt"):
             raise UserError("--set", f"odometry.model: must be 'rtr' or 'cdt' (got {self.odometry.model!r})")
+        if self.model.walls_continue not in WALLS_CONTINUE:
+            raise UserError("--set", "model.walls_continue: must be one of " + ", ".join(map(repr, WALLS_CONTINUE))
+                            + f" (got {self.model.walls_continue!r})")
         if self.model.readings not in ("latest", "all"):
             raise UserError("--set", f"model.readings: must be 'latest' or 'all' (got {self.model.readings!r})")
         checks = {

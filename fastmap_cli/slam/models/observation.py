@@ -79,15 +79,19 @@ M_SHARE = 5      # > 0: a sonar stop is shared by the fan's lines in proportion 
 M_PASSES = 6     # readings scored in this many interleaved passes (1: in order; ``scoring.score_particle``)
 M_CULL = 7       # > 0: candidates this far (log likelihood) below the best after a pass are culled
 M_QUICK_WINDOW = 8  # m: the quick pass scores only this much of each line before its range
-MODEL_FIELDS = 9
+M_WALLS_CONTINUE = 9  # 0 off; 1, 2: a never-observed cell at a reading's end stops it as an observed
+                      # neighbour (1: any of 8, 2: one with an observed wall cell beyond; ``scoring.wall_neighbour``)
+MODEL_FIELDS = 10
+WALLS_CONTINUE = ("off", "any", "line")   # ``model.walls_continue``: its codes in M_WALLS_CONTINUE, 0, 1, 2
 
 INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 
 
 def model_vector(tweak_d: float, tweak_h: float, k_sigma: float = 3.0, tau_max: float = 40.0,
                  robust: bool = True, share_stops: bool = False, passes: int = 1, cull: float = 0.0,
-                 quick_window: float = 0.175) -> np.ndarray:
+                 quick_window: float = 0.175, walls_continue: int = 0) -> np.ndarray:
     m = np.zeros(MODEL_FIELDS, np.float64)
+    m[M_WALLS_CONTINUE] = walls_continue
     m[M_PASSES] = passes
     m[M_CULL] = cull
     m[M_QUICK_WINDOW] = quick_window
@@ -115,7 +119,8 @@ def model_from_params(params, laser: bool = False) -> np.ndarray:
         return model_vector(tweak_d, tweak_h, m.k_sigma, m.tau_max, m.robust_update, False,
                             passes=lp.cull_passes if cands else 1, cull=lp.cull / lp.likelihood_power if cands else 0.0,
                             quick_window=lp.cull_window)
-    return model_vector(m.tweak_d, m.tweak_h, m.k_sigma, m.tau_max, m.robust_update, params.sonar.share_stops)
+    return model_vector(m.tweak_d, m.tweak_h, m.k_sigma, m.tau_max, m.robust_update, params.sonar.share_stops,
+                        walls_continue=WALLS_CONTINUE.index(m.walls_continue))
 
 
 def laser_cell_prior(params) -> tuple[float, float]:

@@ -24,7 +24,7 @@ from fastmap_cli.slam.models.raytrace import trace_line
 
 @njit(cache=True, nogil=True, inline="always")
 def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca, sa, fade_pow, fading, now, r,
-                  sigma, lead, tweak_d, tweak_h, k_sigma, tau_max):
+                  sigma, lead, tweak_d, tweak_h, k_sigma, tau_max, nx, wall_nb):
     """The stop-sum of a traced line of n cells for a reading r (thesis eq. 4.2).
 
     ``lead`` is :func:`observation.window_lead` for this line: cells whose middle lies
@@ -33,7 +33,9 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca,
     With ``surf``, a cell that holds a prior wall (``ps[c]`` = its line ``(na, nb, nc)``,
     not NaN) expects the stop where the line (from ``(ox, oy)`` heading ``(ca, sa)``)
     crosses that wall (``observation.surface_stop``), spread by the sensor's sigma alone
-    (not by the length of the line's piece of the cell).
+    (not by the length of the line's piece of the cell). With ``wall_nb`` (1, 2: the code of
+    ``model.walls_continue``) a never-observed cell in the window is scored as an observed
+    neighbour (``wall_neighbour``; ``nx``: the grid's width in cells).
     """
     tau = 0.0
     psum = 0.0
@@ -49,6 +51,8 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca,
         else:
             if ob.past_window(s_in[i], x, r, sigma, k_sigma):
                 break
+            if wall_nb > 0 and d == 0.0 and h == 0.0:
+                d, h = wall_neighbour(c, nx, vd, vh, vs, pd, ph, fade_pow, fading, now, tweak_d, tweak_h, wall_nb)
             if surf and ps[c, 0] == ps[c, 0]:
                 mid = ob.surface_stop(ps[c, 0], ps[c, 1], ps[c, 2], ox, oy, ca, sa, s_in[i], x)
                 tau, p = ob.cell_term_at(tau, x, mid, sigma, d, h, r, tweak_d, tweak_h, k_sigma)
@@ -58,6 +62,45 @@ def line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca,
         if tau > tau_max:
             break
     return psum
+
+
+@njit(cache=True, nogil=True, inline="always")
+def wall_neighbour(c, nx, vd, vh, vs, pd, ph, fade_pow, fading, now, tweak_d, tweak_h, mode):
+    """(d, h) to score the never-observed cell c where a reading ends with (``model.walls_continue``):
+    those of its most opaque observed neighbour of the 8 (``mode`` 1), or only of one whose cell
+    beyond, in the same direction, stops more too (``mode`` 2: the wall goes on in a line), when
+    that neighbour stops more than an unseen cell; else (0, 0), the unseen cell's own.
+
+    Why: a sparse sensor's next reading, the robot a cell further on, ends on wall it has not
+    mapped, in a cell 4-7x less likely to stop it than the mapped cell its last reading ended in;
+    so the readings are likelier with the particle turned or held back onto what it has mapped
+    than where it is (long loop without a prior, the map written along the true path: the true
+    heading is a minimum of the readings' likelihood, ~100 below peaks 50-60 mrad either side).
+    ``nx``: the grid's width; ``vd`` etc. the dense map of ``line_stop_sum``.
+    """
+    n_cells = vd.shape[0]
+    ix = c % nx
+    unseen = ob.stop_rate(0.0, 0.0, tweak_d, tweak_h)
+    best, best_d, best_h = unseen, 0.0, 0.0
+    reach = 2 if mode == 2 else 1
+    for dy in (-nx, 0, nx):
+        for dx in (-1, 0, 1):
+            if (dx == 0 and dy == 0) or (dx < 0 and ix < reach) or (dx > 0 and ix >= nx - reach):
+                continue
+            q = c + dy + dx
+            q2 = q + dy + dx
+            if q < 0 or q >= n_cells or (mode == 2 and (q2 < 0 or q2 >= n_cells)):
+                continue
+            d, h = ob.cell_totals(pd[q], ph[q], vd[q], vh[q], now - vs[q] if fading else 0, fade_pow)
+            rate = ob.stop_rate(d, h, tweak_d, tweak_h)
+            if rate <= best:
+                continue
+            if mode == 2:
+                d2, h2 = ob.cell_totals(pd[q2], ph[q2], vd[q2], vh[q2], now - vs[q2] if fading else 0, fade_pow)
+                if ob.stop_rate(d2, h2, tweak_d, tweak_h) <= best:
+                    continue
+            best, best_d, best_h = rate, d, h
+    return best_d, best_h
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -101,6 +144,7 @@ def quick_stage(j, vd, vh, vs, pd, ph, ps, fade_pow, fading, now, grid, slot_pos
     k_sigma = model[ob.M_K_SIGMA]
     tau_max = model[ob.M_TAU_MAX]
     window = model[ob.M_QUICK_WINDOW]
+    wall_nb = int(model[ob.M_WALLS_CONTINUE])
     surf = ps.shape[0] > 1
     n_beams = beams.shape[0]
     quick = 0.0
@@ -126,7 +170,7 @@ def quick_stage(j, vd, vh, vs, pd, ph, ps, fade_pow, fading, now, grid, slot_pos
                 sy = oy + skip * sa
                 n = trace_line(sx, sy, ang, length, gx0, gy0, res, nx, ny, cells, seg, s_in)
                 psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, sx, sy, ca, sa, fade_pow,
-                                     fading, now, rr, sigma, lead, tweak_d, tweak_h, k_sigma, tau_max)
+                                     fading, now, rr, sigma, lead, tweak_d, tweak_h, k_sigma, tau_max, nx, wall_nb)
                 if psum > best_p:
                     best_p = psum
             quick += ob.reading_log_likelihood(best_p, beams[b, ob.B_EPS], beams[b, ob.B_UNIFORM])
@@ -170,6 +214,7 @@ def score_particle(j, vd, vh, vs, pd, ph, ps, fade_pow, now, grid, slot_poses, b
     tau_max = model[ob.M_TAU_MAX]
     robust = model[ob.M_ROBUST] > 0.0
     share = model[ob.M_SHARE] > 0.0
+    wall_nb = int(model[ob.M_WALLS_CONTINUE])
     fading = fade_pow.shape[0] > 1 and fade_pow[1] != 1.0
     surf = ps.shape[0] > 1
     ca = 1.0
@@ -224,7 +269,7 @@ def score_particle(j, vd, vh, vs, pd, ph, ps, fade_pow, now, grid, slot_poses, b
                     ca = math.cos(ang)
                     sa = math.sin(ang)
                 psum = line_stop_sum(n, cells, seg, s_in, vd, vh, vs, pd, ph, ps, surf, ox, oy, ca, sa, fade_pow,
-                                     fading, now, r, sigma, lead, tweak_d, tweak_h, k_sigma, tau_max)
+                                     fading, now, r, sigma, lead, tweak_d, tweak_h, k_sigma, tau_max, nx, wall_nb)
                 lp[k] = psum
                 if psum > best_p:
                     best_p = psum
