@@ -29,6 +29,13 @@ LASER_SEGMENT = 40   # hierarchy.segment -1 on laser logs: DP-SLAM's LOW_DURATIO
 SIGNED = re.compile(r"odometry\.cdt_[cdt]_per_[dt]$")   # drift terms may be negative
 
 
+def _one_of(key: str, value: str, options: tuple[str, ...]) -> None:
+    """UserError unless the string parameter ``key`` is one of ``options``."""
+    if value not in options:
+        names = " or ".join(map(repr, options)) if len(options) == 2 else "one of " + ", ".join(map(repr, options))
+        raise UserError("--set", f"{key}: must be {names} (got {value!r})")
+
+
 @dataclass
 class MotionParams:
     """Motion sampled per particle from the pot codes' body velocity (vx, vy, omega).
@@ -361,18 +368,13 @@ class SlamParams:
         if not isinstance(self.laser.cull_passes, int) or not 1 <= self.laser.cull_passes <= 12:
             raise UserError("--set", f"laser.cull_passes: must be an integer in 1..12 (got {self.laser.cull_passes})")
         for g in ("filter", "laser"):
-            k, how = getattr(self, g).candidates, getattr(self, g).resample
+            k = getattr(self, g).candidates
             if not isinstance(k, int) or not 1 <= k <= 1000:
                 raise UserError("--set", f"{g}.candidates: must be an integer in 1..1000 (got {k})")
-            if how not in ("ess", "distinct"):
-                raise UserError("--set", f"{g}.resample: must be 'ess' or 'distinct' (got {how!r})")
-        if self.odometry.model not in ("rtr", "cdt"):
-            raise UserError("--set", f"odometry.model: must be 'rtr' or 'cdt' (got {self.odometry.model!r})")
-        if self.model.walls_continue not in WALLS_CONTINUE:
-            raise UserError("--set", "model.walls_continue: must be one of " + ", ".join(map(repr, WALLS_CONTINUE))
-                            + f" (got {self.model.walls_continue!r})")
-        if self.model.readings not in ("latest", "all"):
-            raise UserError("--set", f"model.readings: must be 'latest' or 'all' (got {self.model.readings!r})")
+            _one_of(f"{g}.resample", getattr(self, g).resample, ("ess", "distinct"))
+        _one_of("odometry.model", self.odometry.model, ("rtr", "cdt"))
+        _one_of("model.walls_continue", self.model.walls_continue, WALLS_CONTINUE)
+        _one_of("model.readings", self.model.readings, ("latest", "all"))
         checks = {
             "model.tweak_d": self.model.tweak_d > 0, "model.tweak_h": self.model.tweak_h > 0,
             "laser.prior_weight": self.laser.prior_weight > 0,
